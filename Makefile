@@ -1,0 +1,46 @@
+# navlab: two commands do all set-up on a fresh machine with Python >= 3.10 and make.
+#   make lab    create .venv if missing, install the kit (pinned), open JupyterLab on notebooks/
+#   make test   the same set-up (plus test extras), then the whole suite at the smoke budget
+# Set-up is idempotent: a stamp file records what was installed, and a second run installs
+# nothing unless pyproject.toml or constraints.txt changed.
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+PIP    := $(BIN)/python -m pip
+# pytest workers; CI machines have 2 cores
+WORKERS ?= 2
+# per-cell timeout for notebooks (nbmake) and whole-test timeout (pytest-timeout), seconds
+CELL_TIMEOUT ?= 300
+TEST_TIMEOUT ?= 900
+# what `make test` executes: unit tests, every chapter notebook, and the course
+TEST_PATHS ?= tests notebooks
+
+.PHONY: lab test setup setup-test benchmarks clean-venv
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.stamp-lab: pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) install --disable-pip-version-check -c constraints.txt -e .
+	touch $@
+
+$(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course]'
+	touch $@
+
+setup: $(VENV)/.stamp-lab
+setup-test: $(VENV)/.stamp-test
+
+lab: setup
+	$(BIN)/jupyter lab notebooks/
+
+test: setup-test
+	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) \
+		--nbmake --nbmake-timeout=$(CELL_TIMEOUT) --timeout=$(TEST_TIMEOUT) $(TEST_PATHS)
+
+benchmarks: setup-test
+	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,75 @@
+"""``navlab`` command line: list, run and train experiments headless.
+
+    navlab list
+    navlab run ch01 --budget quick --seed 0-9 --out results/ch01
+    navlab train ch03 --budget quick --seed 0
+
+Errors (unknown experiment, unknown budget, bad seeds) exit with status 2 and one clear line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from navlab.budget import BUDGETS, BudgetError, resolve_budget
+from navlab.experiments.base import available, get, parse_seeds
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="navlab", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list the experiments")
+    for name, help_ in (("run", "run an experiment, write its CSV tables and PNG figures"),
+                        ("train", "train an experiment's pretrained agents")):
+        s = sub.add_parser(name, help=help_)
+        s.add_argument("experiment", help="experiment name, see `navlab list`")
+        s.add_argument("--budget", default=None,
+                       help=f"one of {', '.join(BUDGETS)} (default: $NAVLAB_BUDGET or quick)")
+        s.add_argument("--seed", "--seeds", dest="seeds", default=None,
+                       help="seeds: '0', '0,1,2' or '0-9' (default: the experiment's own)")
+        s.add_argument("--out", default=None, help="output folder")
+        s.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            for name, exp in available().items():
+                extra = "  [train]" if exp.train else ""
+                print(f"{name}  {exp.title}{extra}")
+            return 0
+        exp = get(args.experiment)
+        budget = resolve_budget(args.budget)
+        seeds = parse_seeds(args.seeds, budget, exp)
+    except (KeyError, BudgetError, ValueError) as err:
+        msg = err.args[0] if isinstance(err, KeyError) else str(err)
+        print(f"navlab: error: {msg}", file=sys.stderr)
+        return 2
+    progress = not args.no_progress
+    if args.command == "run":
+        out = Path(args.out or f"results/{exp.name}")
+        print(f"navlab: running {exp.name} at budget {budget!r} over seeds {seeds}")
+        result = exp.run(budget=budget, seeds=seeds, progress=progress)
+        for path in result.save(out):
+            print(f"wrote {path}")
+        return 0
+    # train
+    if exp.train is None:
+        print(f"navlab: error: experiment {exp.name!r} has no pretrained agents to train", file=sys.stderr)
+        return 2
+    command = "navlab " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    out_dir = Path(args.out) if args.out else None
+    print(f"navlab: training {exp.name} at budget {budget!r}, seeds {seeds}")
+    for path in exp.train(budget=budget, seeds=seeds, out_dir=out_dir, progress=progress, command=command):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
