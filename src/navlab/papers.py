@@ -69,6 +69,7 @@ def side_by_side(
     metrics: Iterable[str],
     budget: str,
     seeds: Sequence[int],
+    paper_only: Iterable[str] = (),
     paper_label: str | None = None,
 ) -> pd.DataFrame:
     """Our values (mean ± std over seeds) beside the paper's.
@@ -80,6 +81,8 @@ def side_by_side(
         keys: columns identifying a row (e.g. ``["map", "algorithm"]``).
         metrics: the metric columns to compare.
         budget, seeds: recorded in the output so the table says what produced it.
+        paper_only: paper columns shown although we measure nothing comparable (e.g. the paper's
+            exploration time in minutes of animation), so the reader sees them labelled.
         paper_label: how the paper is named in column headers (default: ``paper.attrs["paper"]``).
 
     Returns:
@@ -92,7 +95,8 @@ def side_by_side(
     grouped = ours.groupby(keys, sort=False)[metrics]
     mean = grouped.mean().add_suffix(" (ours, mean)")
     std = grouped.std(ddof=0).add_suffix(" (ours, std)")
-    cols = [c for c in metrics if c in paper.columns]
+    paper_only = [c for c in paper_only if c in paper.columns]
+    cols = [c for c in metrics if c in paper.columns] + paper_only
     theirs = paper.set_index(keys)[cols].add_suffix(f" (paper: {label})")
     out = mean.join(std).join(theirs, how="left")
     ordered = []
@@ -100,6 +104,7 @@ def side_by_side(
         ordered += [f"{m} (ours, mean)", f"{m} (ours, std)"]
         if m in cols:
             ordered.append(f"{m} (paper: {label})")
+    ordered += [f"{c} (paper: {label})" for c in paper_only]
     out = out[ordered].reset_index()
     out["budget"] = budget
     out["seeds"] = f"{len(seeds)} ({min(seeds)}–{max(seeds)})" if len(seeds) else "0"

@@ -1,0 +1,1 @@
+"""Algorithms: tabular TD control, classical planners, and Stable-Baselines3 extensions."""

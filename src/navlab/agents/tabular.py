@@ -1,0 +1,266 @@
+"""Tabular TD control: Q-learning (Algorithm 1, Eq. 6) and SARSA (Algorithm 2, Eq. 8).
+
+Tu & Juang (2023), §3.5–3.7. Both read top to bottom; the only line that differs is the target.
+
+* Q-learning is **off-policy**: it acts ε-greedily but its target uses the greedy value of the next
+  state, ``max_a Q(s', a)``, so it learns the value of the optimal policy — the shortest path, even
+  when that path runs beside a cliff that its own exploration keeps falling into.
+* SARSA is **on-policy**: its target uses the action ``a'`` it will actually take next, chosen
+  ε-greedily, so it learns the value of the exploring policy — and prefers paths where an
+  exploratory step does not cost a fall (the safe path of Fig. 16).
+
+Both are written against :class:`navlab.envs.GridWorld`'s Gymnasium API (any env with discrete
+observations and actions works). Ties between equal Q-values are broken at random, so that a fresh
+all-zero table does not always pick "up".
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+Cell = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class TabularConfig:
+    """Hyperparameters of tabular TD control.
+
+    Attributes:
+        episodes: training episodes.
+        alpha: learning rate α, 0 < α ≤ 1 (Eqs. 6 and 8).
+        gamma: discount factor γ, 0 ≤ γ ≤ 1 (Eqs. 6 and 8).
+        epsilon: initial exploration rate ε of the ε-greedy policy, 0 ≤ ε ≤ 1.
+        epsilon_decay: multiply ε by this after every episode (``1.0``: constant ε).
+        epsilon_min: ε never decays below this.
+    """
+
+    episodes: int = 500
+    alpha: float = 0.5
+    gamma: float = 0.95
+    epsilon: float = 0.1
+    epsilon_decay: float = 1.0
+    epsilon_min: float = 0.0
+
+    def __post_init__(self) -> None:
+        if int(self.episodes) != self.episodes or self.episodes < 1:
+            raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
+        if not 0 < self.alpha <= 1:
+            raise ValueError(f"alpha (learning rate) must be in (0, 1], got {self.alpha!r}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"gamma (discount) must be in [0, 1], got {self.gamma!r}")
+        if not 0 <= self.epsilon <= 1:
+            raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon!r}")
+        if not 0 < self.epsilon_decay <= 1:
+            raise ValueError(f"epsilon_decay must be in (0, 1], got {self.epsilon_decay!r}")
+        if not 0 <= self.epsilon_min <= 1:
+            raise ValueError(f"epsilon_min must be in [0, 1], got {self.epsilon_min!r}")
+
+
+@dataclass
+class TabularResult:
+    """What training returns.
+
+    Attributes:
+        algorithm: ``"q_learning"`` or ``"sarsa"``.
+        q: the Q-table, shape ``(n_states, n_actions)``.
+        history: one row per episode: ``episode`` (1-based), ``return``, ``steps``, ``wall_time``
+            (seconds for that episode), ``epsilon`` (used in it), ``greedy_length`` (steps of the
+            greedy path after the episode, NaN when it does not reach the goal; only when tracked).
+        config: the hyperparameters.
+        seed: the seed.
+    """
+
+    algorithm: str
+    q: np.ndarray
+    history: pd.DataFrame
+    config: TabularConfig
+    seed: int
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def greedy_path(self, env, max_steps: int | None = None) -> list[Cell]:
+        """Cells visited by the greedy policy from start (see :func:`greedy_path`)."""
+        return greedy_path(self.q, env, max_steps=max_steps)
+
+    @property
+    def wall_time(self) -> float:
+        """Total training time in seconds (compute time, not animation)."""
+        return float(self.history["wall_time"].sum())
+
+    def episodes_to_convergence(self) -> float:
+        """See :func:`episodes_to_convergence`; NaN when greedy lengths were not tracked."""
+        if "greedy_length" not in self.history:
+            return float("nan")
+        return episodes_to_convergence(self.history["greedy_length"].to_numpy(float))
+
+
+def greedy_path(q: np.ndarray, env, max_steps: int | None = None) -> list[Cell]:
+    """The cells the greedy policy ``argmax_a Q(s, a)`` visits from the start.
+
+    Follows the env's own transition model (``env.move``) without touching its state. Stops on
+    entering a terminal cell (goal or obstacle) or after ``max_steps`` moves (default: the number
+    of cells, enough for any simple path). Ties go to the lowest action index, so the result is
+    deterministic. A fall into a cliff appears as the cliff cell followed by the start.
+    """
+    limit = env.n_states if max_steps is None else int(max_steps)
+    cell = env.start
+    path = [cell]
+    for _ in range(limit):
+        action = int(np.argmax(q[env.state_of(cell)]))
+        nxt, _, terminated, event = env.move(cell, action)
+        if event == "cliff":
+            dr, dc = ((-1, 0), (1, 0), (0, -1), (0, 1))[action]
+            path.append((cell[0] + dr, cell[1] + dc))
+        path.append(nxt)
+        cell = nxt
+        if terminated:
+            break
+    return path
+
+
+def path_reaches_goal(path: list[Cell], env) -> bool:
+    return bool(path) and path[-1] == env.goal
+
+
+def greedy_length(q: np.ndarray, env) -> float:
+    """Steps of the greedy path, or NaN when it does not reach the goal."""
+    path = greedy_path(q, env)
+    return float(len(path) - 1) if path_reaches_goal(path, env) else float("nan")
+
+
+def episodes_to_convergence(greedy_lengths: np.ndarray) -> float:
+    """Episodes to convergence: the first episode ``e`` (1-based) after which the greedy path
+    reaches the goal, with the same length as at the end of training, for every later episode.
+
+    NaN when the final greedy path does not reach the goal.
+    """
+    lengths = np.asarray(greedy_lengths, dtype=float)
+    if len(lengths) == 0 or np.isnan(lengths[-1]):
+        return float("nan")
+    differs = ~np.isclose(lengths, lengths[-1])  # NaN counts as different
+    if not differs.any():
+        return 1.0
+    return float(np.flatnonzero(differs)[-1] + 2)
+
+
+def epsilon_greedy_probabilities(q_row: np.ndarray, epsilon: float) -> np.ndarray:
+    """π(a|s) of the ε-greedy policy: ε/|A| for every action, plus 1 − ε shared by the greedy ones."""
+    q_row = np.asarray(q_row, dtype=float)
+    probs = np.full(len(q_row), epsilon / len(q_row))
+    best = q_row == q_row.max()
+    probs[best] += (1.0 - epsilon) / best.sum()
+    return probs
+
+
+def expected_sarsa_target(reward: float, q_next_row: np.ndarray, gamma: float, epsilon: float,
+                          terminated: bool) -> float:
+    """Expected SARSA's target: ``r + γ Σ_a π(a|s') Q(s', a)`` with π ε-greedy (0 after a terminal step).
+
+    Not in Tu & Juang (2023); the chapter's exercise and assignment A1 compare it with Eqs. 6 and 8.
+    """
+    if terminated:
+        return float(reward)
+    return float(reward + gamma * epsilon_greedy_probabilities(q_next_row, epsilon) @ np.asarray(q_next_row, float))
+
+
+def _epsilon_greedy(q_row: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
+    """ε-greedy action (§3.4): random with probability ε, else a greedy one (ties at random)."""
+    if rng.random() < epsilon:
+        return int(rng.integers(len(q_row)))
+    best = np.flatnonzero(q_row == q_row.max())
+    return int(best[0] if len(best) == 1 else rng.choice(best))
+
+
+def _train(algorithm: str, env, config: TabularConfig, seed: int, track_greedy: bool, progress: bool,
+           callback: Callable[[int, np.ndarray], None] | None) -> TabularResult:
+    rng = np.random.default_rng(seed)
+    n_states, n_actions = env.observation_space.n, env.action_space.n
+    q = np.zeros((n_states, n_actions))  # Q(s, a) initialised to 0 (Algorithms 1 and 2)
+    alpha, gamma = config.alpha, config.gamma
+    epsilon = config.epsilon
+    rows = []
+    bar = tqdm(range(config.episodes), desc=algorithm, disable=not progress, leave=False)
+    for episode in bar:
+        t0 = time.perf_counter()
+        s, _ = env.reset(seed=int(rng.integers(2**31)) if episode == 0 else None)
+        a = _epsilon_greedy(q[s], epsilon, rng)
+        total, steps, done = 0.0, 0, False
+        while not done:
+            s_next, r, terminated, truncated, _ = env.step(a)
+            total += r
+            steps += 1
+            if algorithm == "expected_sarsa":
+                # Expected SARSA: the target averages Q(s', ·) over the ε-greedy policy
+                target = expected_sarsa_target(r, q[s_next], gamma, epsilon, terminated)
+                q[s, a] += alpha * (target - q[s, a])
+                a_next = _epsilon_greedy(q[s_next], epsilon, rng)
+            elif algorithm == "q_learning":
+                # Eq. 6: Q(s,a) <- (1-α) Q(s,a) + α (r + γ max_a' Q(s',a'))  — greedy target, off-policy
+                target = r if terminated else r + gamma * q[s_next].max()
+                q[s, a] += alpha * (target - q[s, a])
+                a_next = _epsilon_greedy(q[s_next], epsilon, rng)  # behaviour: ε-greedy
+            else:
+                # Eq. 8: choose a' ε-greedily first, then
+                # Q(s,a) <- (1-α) Q(s,a) + α (r + γ Q(s',a'))  — the action actually taken, on-policy
+                a_next = _epsilon_greedy(q[s_next], epsilon, rng)
+                target = r if terminated else r + gamma * q[s_next, a_next]
+                q[s, a] += alpha * (target - q[s, a])
+            s, a = s_next, a_next
+            done = terminated or truncated
+        row = {"episode": episode + 1, "return": total, "steps": steps,
+               "wall_time": time.perf_counter() - t0, "epsilon": epsilon}
+        if track_greedy:
+            row["greedy_length"] = greedy_length(q, env)
+        rows.append(row)
+        if callback is not None:
+            callback(episode, q)
+        epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
+    return TabularResult(algorithm, q, pd.DataFrame(rows), config, seed)
+
+
+def q_learning(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
+               seed: int = 0, *, epsilon_decay: float = 1.0, epsilon_min: float = 0.0,
+               track_greedy: bool = True, progress: bool = False,
+               callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
+    """Q-learning (Tu & Juang 2023, Algorithm 1, Eq. 6).
+
+    Args:
+        env: a Gymnasium env with ``Discrete`` observation and action spaces.
+        episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min: see :class:`TabularConfig`.
+        seed: seeds the agent's generator (exploration, tie-breaking) and the env's first reset.
+        track_greedy: record the greedy path length after each episode (needs ``env.move``, as
+            :class:`~navlab.envs.GridWorld` has); used for episodes-to-convergence.
+        progress: show a progress bar.
+        callback: called as ``callback(episode_index, q)`` after each episode.
+    Returns:
+        A :class:`TabularResult`.
+    """
+    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
+    return _train("q_learning", env, config, seed, track_greedy, progress, callback)
+
+
+def sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
+          seed: int = 0, *, epsilon_decay: float = 1.0, epsilon_min: float = 0.0,
+          track_greedy: bool = True, progress: bool = False,
+          callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
+    """SARSA (Tu & Juang 2023, Algorithm 2, Eq. 8). Arguments as :func:`q_learning`."""
+    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
+    return _train("sarsa", env, config, seed, track_greedy, progress, callback)
+
+
+def expected_sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
+                   seed: int = 0, *, epsilon_decay: float = 1.0, epsilon_min: float = 0.0,
+                   track_greedy: bool = True, progress: bool = False,
+                   callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
+    """Expected SARSA (not in the paper; see :func:`expected_sarsa_target`). Arguments as :func:`q_learning`."""
+    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
+    return _train("expected_sarsa", env, config, seed, track_greedy, progress, callback)
+
+
+# the two algorithms the chapter compares (Expected SARSA is the exercise's extension)
+ALGORITHMS = {"q_learning": q_learning, "sarsa": sarsa}

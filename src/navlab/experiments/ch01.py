@@ -1,0 +1,240 @@
+"""Chapter 01 — Q-learning vs SARSA on grid worlds (Tu & Juang 2023, §3.7 and §5.1).
+
+Both algorithms train on three maps over several seeds:
+
+* ``cliff_world`` (Fig. 15): the textbook case where SARSA's on-policy target makes it take the
+  path away from the cliff while Q-learning runs right beside it;
+* ``environment_1`` and ``environment_2``: our reconstructions of the paper's Environments 1 and 2
+  (``data/maps/README.md``), compared with its Tables 2 and 3.
+
+Measured per map, algorithm and seed:
+
+``path_length``            steps of the greedy path after training (NaN if it misses the goal);
+``reached_goal``           whether it reaches the goal;
+``bfs_length``             the shortest path (BFS), and ``excess_steps`` = path_length − bfs_length;
+``episodes_to_convergence`` the first episode after which the greedy path reaches the goal with its
+                           final length in every later episode (see
+                           :func:`navlab.agents.tabular.episodes_to_convergence`);
+``train_time_s``           compute time of training in seconds. The paper's "exploration time"
+                           is minutes of tkinter animation; ours is not comparable in scale, only
+                           in its ratio between the two algorithms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from navlab.agents.classical import bfs_shortest_path
+from navlab.agents.tabular import ALGORITHMS, TabularResult
+from navlab.budget import PerBudget, resolve_budget
+from navlab.envs.gridworld import GridRewards, GridWorld
+from navlab.experiments.base import Experiment, ExperimentResult
+from navlab.papers import side_by_side, table
+from navlab.paths import data_path
+
+STUDY = "tu_juang_2023"
+MAPS = ("cliff_world", "environment_1", "environment_2")
+PAPER_TABLES = {"environment_1": "table2", "environment_2": "table3"}
+
+
+@dataclass(frozen=True)
+class MapSetup:
+    """Training set-up for one map; sizes per budget.
+
+    Attributes:
+        map_name: a file in ``data/maps/`` without ``.txt``.
+        episodes: training episodes per run.
+        alpha, gamma, epsilon, epsilon_decay, epsilon_min: see :class:`~navlab.agents.tabular.TabularConfig`.
+        max_steps: episode step limit (truncation).
+    """
+
+    map_name: str
+    episodes: PerBudget[int]
+    alpha: float
+    gamma: float
+    epsilon: float
+    epsilon_decay: float = 1.0
+    epsilon_min: float = 0.0
+    max_steps: int | None = None
+
+    def env(self, rewards: GridRewards | None = None) -> GridWorld:
+        return GridWorld.from_file(data_path("maps", f"{self.map_name}.txt"), rewards=rewards,
+                                   max_steps=self.max_steps)
+
+    def hyperparameters(self) -> dict:
+        return {"alpha": self.alpha, "gamma": self.gamma, "epsilon": self.epsilon,
+                "epsilon_decay": self.epsilon_decay, "epsilon_min": self.epsilon_min}
+
+
+# The chapter's own parameters. The paper gives no α, γ or ε for §5.1; these are ours, chosen once
+# so that training converges within the quick budget, and never tuned toward the paper's numbers.
+# Cliff world: Sutton & Barto's classic set-up (constant ε = 0.1, undiscounted), with α = 0.1
+# so that SARSA's noisy on-policy targets settle.
+# Environments 1–2: a larger world needs more exploration early and less late: ε decays.
+SETUPS: dict[str, MapSetup] = {
+    "cliff_world": MapSetup("cliff_world", PerBudget(smoke=500, quick=1000, full=5000),
+                            alpha=0.1, gamma=1.0, epsilon=0.1),
+    "environment_1": MapSetup("environment_1", PerBudget(smoke=800, quick=1500, full=5000),
+                              alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
+                              epsilon_min=0.01, max_steps=1000),
+    "environment_2": MapSetup("environment_2", PerBudget(smoke=800, quick=1500, full=5000),
+                              alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
+                              epsilon_min=0.01, max_steps=1000),
+}
+SEEDS = PerBudget(smoke=[0, 1], quick=list(range(10)), full=list(range(30)))
+
+
+def train_one(setup: MapSetup, algorithm: str, seed: int, budget: str,
+              rewards: GridRewards | None = None) -> tuple[GridWorld, TabularResult]:
+    """Train ``algorithm`` (``"q_learning"`` or ``"sarsa"``) on one map with one seed."""
+    env = setup.env(rewards)
+    agent = ALGORITHMS[algorithm]
+    result = agent(env, episodes=setup.episodes(budget), seed=seed, **setup.hyperparameters())
+    return env, result
+
+
+def summarise(env: GridWorld, result: TabularResult) -> dict:
+    """One row of the summary table for a trained agent."""
+    path = result.greedy_path(env)
+    reached = path[-1] == env.goal
+    bfs = bfs_shortest_path(env)
+    bfs_len = len(bfs) - 1 if bfs else np.nan
+    length = len(path) - 1 if reached else np.nan
+    return {
+        "map": env.name, "algorithm": result.algorithm, "seed": result.seed,
+        "path_length": length, "reached_goal": reached, "bfs_length": bfs_len,
+        "excess_steps": length - bfs_len,
+        "episodes_to_convergence": result.episodes_to_convergence(),
+        "train_time_s": result.wall_time,
+        "final_return": float(result.history["return"].tail(max(1, len(result.history) // 10)).mean()),
+    }
+
+
+def cliff_rows_used(path: Sequence[tuple[int, int]], env: GridWorld) -> set[int]:
+    """Rows a path uses between the start and goal columns (the cells above the cliff)."""
+    lo, hi = sorted((env.start[1], env.goal[1]))
+    return {r for r, c in path if lo < c < hi}
+
+
+def _holds(q_value: float, s_value: float, missing_is_worse: bool = False) -> str:
+    """``"yes"`` when Q-learning's value is lower, ``"no"`` when not, ``"undetermined"`` when a
+    value is missing (NaN: e.g. no greedy path reached the goal at this budget)."""
+    q_ok, s_ok = np.isfinite(q_value), np.isfinite(s_value)
+    if q_ok and s_ok:
+        return "yes" if q_value < s_value else "no"
+    if missing_is_worse and q_ok != s_ok:
+        return "yes" if q_ok else "no"
+    return "undetermined"
+
+
+def verdicts(summary: pd.DataFrame) -> pd.DataFrame:
+    """The paper's claims, checked on our own numbers (one row per claim and map).
+
+    ``holds`` is ``"yes"``, ``"no"`` or ``"undetermined"`` (a mean is NaN, e.g. no seed's greedy
+    path reached the goal at this budget).
+    """
+    rows = []
+    for m, g in summary.groupby("map", sort=False):
+        by = g.groupby("algorithm")
+        ql, sa = by.get_group("q_learning"), by.get_group("sarsa")
+        q_len, s_len = ql["path_length"].mean(), sa["path_length"].mean()
+        q_conv, s_conv = ql["episodes_to_convergence"].mean(), sa["episodes_to_convergence"].mean()
+        q_t, s_t = ql["train_time_s"].mean(), sa["train_time_s"].mean()
+        rows += [
+            {"map": m, "claim": "Q-learning's greedy path is shorter than SARSA's",
+             "holds": _holds(q_len, s_len),
+             "evidence": f"mean path {q_len:.1f} vs {s_len:.1f} steps (BFS {g['bfs_length'].iloc[0]:.0f}); "
+                         f"goal reached {ql['reached_goal'].mean():.0%} vs {sa['reached_goal'].mean():.0%} of seeds"},
+            {"map": m, "claim": "Q-learning converges in fewer episodes",
+             "holds": _holds(q_conv, s_conv, missing_is_worse=True),
+             "evidence": f"mean episodes to convergence {q_conv:.0f} vs {s_conv:.0f} (NaN: no convergence)"},
+            {"map": m, "claim": "Q-learning trains in less time",
+             "holds": _holds(q_t, s_t),
+             "evidence": f"mean compute time {q_t:.2f} s vs {s_t:.2f} s"},
+        ]
+    return pd.DataFrame(rows)
+
+
+def compare_with_paper(summary: pd.DataFrame, budget: str, seeds: Sequence[int]) -> dict[str, pd.DataFrame]:
+    """Tables 2 and 3 of the paper beside ours (path length; the paper's exploration time shown
+    for reference, ours being compute time)."""
+    out = {}
+    for m, name in PAPER_TABLES.items():
+        paper = table(STUDY, name)
+        ours = summary[summary["map"] == m]
+        out[f"{name}_{m}"] = side_by_side(
+            ours, paper, keys=["map", "algorithm"],
+            metrics=["path_length", "reached_goal", "episodes_to_convergence", "train_time_s"],
+            paper_only=["exploration_time_min"], budget=budget, seeds=seeds)
+    return out
+
+
+def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
+        maps: Sequence[str] = MAPS, figures: bool = True) -> ExperimentResult:
+    """Run chapter 01: both algorithms on ``maps`` over ``seeds``.
+
+    Returns tables ``summary`` (one row per map, algorithm and seed), ``verdicts``,
+    ``table2_environment_1`` and ``table3_environment_2`` (ours beside the paper's); figures of
+    learning curves, paths and Q-tables; and in ``extra`` the trained results by
+    ``(map, algorithm, seed)``.
+    """
+    budget = resolve_budget(budget)
+    seeds = list(SEEDS(budget) if seeds is None else seeds)
+    unknown = [m for m in maps if m not in SETUPS]
+    if unknown:
+        raise ValueError(f"unknown map(s) {unknown}; chapter 01 maps are {list(SETUPS)}")
+    jobs = [(m, a, s) for m in maps for a in ALGORITHMS for s in seeds]
+    results: dict[tuple[str, str, int], TabularResult] = {}
+    envs: dict[str, GridWorld] = {}
+    rows = []
+    for m, a, s in tqdm(jobs, desc="ch01 runs", disable=not progress):
+        env, res = train_one(SETUPS[m], a, s, budget)
+        envs[m] = env
+        results[(m, a, s)] = res
+        rows.append(summarise(env, res))
+    summary = pd.DataFrame(rows)
+    out = ExperimentResult("ch01", budget, seeds)
+    out.tables["summary"] = summary
+    out.tables["verdicts"] = verdicts(summary)
+    if any(m in maps for m in PAPER_TABLES):
+        out.tables.update(compare_with_paper(summary[summary["map"].isin(PAPER_TABLES)], budget, seeds)
+                          if set(PAPER_TABLES) <= set(maps) else {})
+    out.extra.update(results=results, envs=envs)
+    if figures:
+        from navlab.plotting.gridworld import plot_grid, plot_learning_curves
+
+        for m in maps:
+            hist = {a: [results[(m, a, s)].history for s in seeds] for a in ALGORITHMS}
+            out.figures[f"learning_curves_{m}"] = plot_learning_curves(hist, title=m)
+            env, first = envs[m], seeds[0]
+            paths = {a: results[(m, a, first)].greedy_path(env) for a in ALGORITHMS}
+            paths["bfs"] = bfs_shortest_path(env) or []
+            out.figures[f"paths_{m}"] = plot_grid(env, paths=paths, title=f"{m}: greedy paths (seed {first})")
+            out.figures[f"qtables_{m}"] = plot_q_tables(env, {a: results[(m, a, first)] for a in ALGORITHMS})
+    return out
+
+
+def plot_q_tables(env: GridWorld, results: dict[str, TabularResult]):
+    """Q-table heat maps with greedy arrows, one panel per algorithm (cf. Figs. 27 and 30)."""
+    import matplotlib.pyplot as plt
+
+    from navlab.plotting.gridworld import plot_grid
+
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.6 if env.n_rows > 10 else 2.6))
+    for ax, (algo, res) in zip(np.atleast_1d(axes), results.items()):
+        plot_grid(env, q=res.q, ax=ax, title=f"{env.name}: {algo} Q-table (seed {res.seed})")
+    fig.tight_layout()
+    return fig
+
+
+EXPERIMENT = Experiment(
+    name="ch01",
+    title="Q-learning vs SARSA on grid worlds (Tu & Juang 2023, §5.1, Tables 2–3)",
+    run=run,
+    default_seeds=lambda budget: list(SEEDS(budget)),
+)

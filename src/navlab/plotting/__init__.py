@@ -1,0 +1,1 @@
+"""Figures. Everything draws with matplotlib's Agg backend; nothing needs a display."""

@@ -1,0 +1,58 @@
+import pandas as pd
+import pytest
+
+from navlab.experiments import ExperimentResult, ch01, get
+from navlab.seeding import seed_everything
+
+TIMING = ["train_time_s"]
+
+
+def test_same_seed_same_tables():
+    """The ch01 experiment twice at smoke: identical tables (timings aside)."""
+    a = ch01.run(budget="smoke", seeds=[0, 1], progress=False, figures=False)
+    b = ch01.run(budget="smoke", seeds=[0, 1], progress=False, figures=False)
+    pd.testing.assert_frame_equal(a.tables["summary"].drop(columns=TIMING), b.tables["summary"].drop(columns=TIMING))
+    c = ch01.run(budget="smoke", seeds=[2], progress=False, figures=False, maps=["cliff_world"])
+    assert set(c.tables["summary"]["seed"]) == {2}
+    t2 = a.tables["table2_environment_1"]
+    assert "path_length (paper: Table 2)" in t2 and "exploration_time_min (paper: Table 2)" in t2
+    assert set(a.tables["verdicts"]["holds"]) <= {"yes", "no", "undetermined"}
+
+
+def test_registered_and_seeds_per_budget():
+    exp = get("ch01")
+    assert exp.default_seeds("smoke") == [0, 1]
+    assert len(exp.default_seeds("quick")) >= 10
+
+
+def test_unknown_map_is_rejected():
+    with pytest.raises(ValueError, match="atlantis"):
+        ch01.run(budget="smoke", seeds=[0], maps=["atlantis"], progress=False)
+
+
+def test_save_is_all_or_nothing(tmp_path):
+    good = pd.DataFrame({"x": [1]})
+
+    class Broken:
+        def savefig(self, *a, **k):
+            raise RuntimeError("disk full")
+
+    res = ExperimentResult("t", "smoke", [0], tables={"good": good}, figures={"bad": Broken()})
+    with pytest.raises(RuntimeError):
+        res.save(tmp_path / "out")
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+    ok = ExperimentResult("t", "smoke", [0], tables={"good": good})
+    assert [p.name for p in ok.save(tmp_path / "out")] == ["good.csv"]
+
+
+def test_seed_everything_validates_and_is_reproducible():
+    import numpy as np
+    import torch
+
+    g1 = seed_everything(5)
+    t1 = torch.rand(2)
+    g2 = seed_everything(5)
+    assert np.array_equal(g1.random(3), g2.random(3)) and torch.equal(t1, torch.rand(2))
+    with pytest.raises(ValueError, match="non-negative"):
+        seed_everything(-1)

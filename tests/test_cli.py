@@ -1,0 +1,40 @@
+import subprocess
+import sys
+
+from navlab.cli import main
+
+
+def test_list_names_ch01(capsys):
+    assert main(["list"]) == 0
+    assert "ch01" in capsys.readouterr().out
+
+
+def test_unknown_experiment_exits_nonzero(capsys):
+    assert main(["run", "ch99"]) == 2
+    err = capsys.readouterr().err
+    assert "ch99" in err and "ch01" in err
+
+
+def test_unknown_budget_exits_nonzero(capsys):
+    assert main(["run", "ch01", "--budget", "enormous"]) == 2
+    err = capsys.readouterr().err
+    assert "enormous" in err and "smoke" in err
+
+
+def test_bad_seeds_exit_nonzero(capsys):
+    assert main(["run", "ch01", "--seed", "x"]) == 2
+
+
+def test_train_without_agents_exits_nonzero(capsys):
+    assert main(["train", "ch01", "--budget", "smoke"]) == 2
+    assert "no pretrained" in capsys.readouterr().err
+
+
+def test_console_script_runs_ch01_on_one_map(tmp_path):
+    """The installed entry point runs headless and writes CSV and PNG files."""
+    out = tmp_path / "res"
+    proc = subprocess.run([sys.executable, "-m", "navlab.cli", "run", "ch01", "--budget", "smoke", "--seed", "0",
+                           "--out", str(out), "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "summary.csv").exists() and (out / "table2_environment_1.csv").exists()
+    assert (out / "paths_cliff_world.png").stat().st_size > 1000
