@@ -98,6 +98,9 @@ def test_render_draws_an_image_with_q_overlay():
     env.reset()
     env.step(UP)
     frame = env.render()
+    env.render_q = np.random.default_rng(1).normal(size=(env.n_states, 4))
+    with_q = env.render()
+    assert with_q.shape[2] == 3 and not np.array_equal(with_q[..., :1].shape, ())
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     from navlab.plotting.gridworld import plot_grid
 

@@ -157,6 +157,9 @@ class GridWorld(gym.Env):
         self._agent = self.start
         self._steps = 0
         self.path: list[Cell] = [self.start]
+        # what render() draws besides the map and the agent (set them freely)
+        self.render_path = True
+        self.render_q: np.ndarray | None = None  # an (n_states, 4) Q-table to overlay
 
     # --- constructors -------------------------------------------------------------------------
     @classmethod
@@ -242,11 +245,13 @@ class GridWorld(gym.Env):
         return self.state_of(nxt), float(reward), terminated, truncated, {"cell": nxt, "event": event}
 
     def render(self):
+        """An ``(H, W, 3)`` uint8 image of the map, the agent, the path of this episode (unless
+        ``render_path`` is False) and, when ``render_q`` holds a Q-table, its values and greedy arrows."""
         if self.render_mode != "rgb_array":
             return None
         from navlab.plotting.gridworld import figure_to_rgb, plot_grid
 
-        fig = plot_grid(self, path=self.path, agent=self._agent)
+        fig = plot_grid(self, path=self.path if self.render_path else None, agent=self._agent, q=self.render_q)
         return figure_to_rgb(fig)
 
     def params(self) -> dict[str, Any]:

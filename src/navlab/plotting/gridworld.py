@@ -74,8 +74,12 @@ def plot_grid(
                 dx, dy = _ARROWS[int(greedy[s])]
                 ax.arrow(c - dx / 2, r - dy / 2, dx, dy, head_width=0.18, head_length=0.12,
                          length_includes_head=True, color="white", lw=0.6)
-    for label, cells in (paths or {}).items():
-        _draw_path(ax, cells, color=ALGO_COLORS.get(label, None), label=label)
+    offsets = np.linspace(-0.15, 0.15, len(paths)) if paths and len(paths) > 1 else [0.0]
+    for (label, cells), off in zip((paths or {}).items(), offsets):
+        # offset each path a little so that overlapping paths stay visible
+        reached = bool(cells) and tuple(cells[-1]) == tuple(env.goal)
+        text = f"{label}: {len(cells) - 1} steps" if reached else f"{label}: misses the goal"
+        _draw_path(ax, cells, color=ALGO_COLORS.get(label, None), label=text, offset=off)
     if path is not None:
         _draw_path(ax, path, color="#d62728", label=None)
     if agent is not None:
@@ -93,8 +97,9 @@ def plot_grid(
     return fig
 
 
-def _draw_path(ax, cells: Sequence[tuple[int, int]], color=None, label=None) -> None:
+def _draw_path(ax, cells: Sequence[tuple[int, int]], color=None, label=None, offset: float = 0.0) -> None:
     if not cells:
+        ax.plot([], [], "-", color=color, label=label)
         return
     # split at jumps (cliff -> start) so the line does not cross the map
     segments, current = [], [cells[0]]
@@ -105,7 +110,7 @@ def _draw_path(ax, cells: Sequence[tuple[int, int]], color=None, label=None) -> 
         current.append(b)
     segments.append(current)
     for i, seg in enumerate(segments):
-        arr = np.array(seg)
+        arr = np.array(seg, dtype=float) + offset
         ax.plot(arr[:, 1], arr[:, 0], "-", color=color, lw=2.2, alpha=0.9,
                 label=label if i == 0 else None)
 
