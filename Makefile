@@ -15,8 +15,10 @@ CELL_TIMEOUT ?= 300
 TEST_TIMEOUT ?= 900
 # what `make test` executes: unit tests, every chapter notebook, and the course
 TEST_PATHS ?= tests notebooks
+# JupyterLab refuses to run as root unless told; containers and CI often are root
+LAB_FLAGS ?= $(if $(filter 0,$(shell id -u)),--allow-root)
 
-.PHONY: lab test setup setup-test benchmarks clean-venv
+.PHONY: lab test setup setup-test benchmarks assignments clean-venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,17 +29,22 @@ $(VENV)/.stamp-lab: pyproject.toml constraints.txt | $(BIN)/python
 
 $(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
 	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course]'
-	touch $@
+	touch $@ $(VENV)/.stamp-lab
 
 setup: $(VENV)/.stamp-lab
 setup-test: $(VENV)/.stamp-test
 
 lab: setup
-	$(BIN)/jupyter lab notebooks/
+	$(BIN)/jupyter lab $(LAB_FLAGS) notebooks/
 
 test: setup-test
 	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) \
 		--nbmake --nbmake-timeout=$(CELL_TIMEOUT) --timeout=$(TEST_TIMEOUT) $(TEST_PATHS)
+
+# the course's autograded assignments: otter assign -> course/_build/<name>/{student,autograder}
+# (git ignores course/_build; tests/test_course.py builds and grades them itself during `make test`)
+assignments: setup-test
+	$(BIN)/python -m navlab.course build --out course/_build
 
 benchmarks: setup-test
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
