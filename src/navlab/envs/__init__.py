@@ -1,5 +1,6 @@
 """Lightweight simulators, one per study, all with the Gymnasium API."""
 
+from navlab.envs.connectivity_city import ConnectivityCity
 from navlab.envs.gridworld import GridRewards, GridWorld, MapError
 
-__all__ = ["GridRewards", "GridWorld", "MapError"]
+__all__ = ["ConnectivityCity", "GridRewards", "GridWorld", "MapError"]

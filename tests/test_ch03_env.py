@@ -1,0 +1,152 @@
+"""The ConnectivityCity env of chapter 03."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from navlab.envs.connectivity_city import (ACTIONS_TABLE_4_1, GOAL, START_POINTS, CityConfig,
+                                           ConnectivityCity, default_scene)
+from navlab.envs.radio import BaseStation, Building, Scene, sinr_db
+
+
+@pytest.mark.parametrize("mode", ["discrete", "continuous"])
+def test_check_env_passes(mode):
+    check_env(ConnectivityCity(mode, render_mode="rgb_array"), skip_render_check=False)
+
+
+def test_scene_matches_table_5_1():
+    env = ConnectivityCity()
+    sc = env.scene
+    assert sc.size == (500.0, 500.0) and sc.uav_height == 100.0
+    assert len(sc.buildings) == 3 and all(80 <= b.height <= 110 for b in sc.buildings)
+    assert any(b.height > sc.uav_height for b in sc.buildings)  # some block the UAV
+    assert len(sc.base_stations) == 3 and all(b.height == 20 for b in sc.base_stations)
+    assert START_POINTS == ((0, 0), (70, 0), (200, 0)) and GOAL == (250, 500)
+    assert env.config.step_length == 30.0  # 30 m/s, one decision per second
+
+
+def test_discrete_actions_follow_table_4_1():
+    env = ConnectivityCity("discrete", start=2)
+    for a, (dx, dy) in enumerate(ACTIONS_TABLE_4_1):
+        env.reset(seed=0)
+        p0 = env.pos.copy()
+        env.step(a)
+        move = env.pos - p0
+        if env.pos[1] >= 0 and 0 <= env.pos[0] <= 500:
+            assert np.linalg.norm(move) == pytest.approx(30.0)
+            assert move / 30.0 == pytest.approx(np.array([dx, dy]) / math.hypot(dx, dy))
+
+
+def test_continuous_same_reach_and_heading():
+    env = ConnectivityCity("continuous", start=2)
+    for a in ([0.1, 0.1], [1.0, 0.0], [-0.3, 0.9], [1.0, 1.0]):
+        env.reset(seed=0)
+        p0 = env.pos.copy()
+        env.step(np.array(a, dtype=np.float32))
+        move = env.pos - p0
+        assert np.linalg.norm(move) == pytest.approx(30.0)
+        assert math.atan2(move[1], move[0]) == pytest.approx(math.atan2(a[1], a[0]))
+
+
+def test_reward_is_eq6_progress_plus_sinr():
+    env = ConnectivityCity("discrete", start=2, omega=(0.7, 0.3))
+    env.reset(seed=0)
+    p0 = env.pos.copy()
+    _, r, _, _, info = env.step(1)  # north
+    d0, d1 = np.linalg.norm(p0 - env.goal), np.linalg.norm(env.pos - env.goal)
+    s = np.clip(sinr_db(np.array([[*env.pos, 100.0]]), env.scene)[0] / 70.0, 0, 1)
+    assert r == pytest.approx(0.7 * (d0 - d1) / 30.0 + 0.3 * (s - 1.0))
+    assert info["sinr_db"] == pytest.approx(float(sinr_db(np.array([[*env.pos, 100.0]]), env.scene)[0]))
+    # moving away from the goal gives negative progress
+    _, r2, *_ = env.step(6)  # south
+    assert r2 < 0
+
+
+def test_building_collision_penalty_and_stay():
+    # a tall building right north of the start [200, 0]
+    scene = Scene(buildings=(Building(200, 30, 100, 20, 110),), base_stations=(BaseStation(400, 400),))
+    env = ConnectivityCity("discrete", start=2, scene=scene)
+    env.reset(seed=0)
+    p0 = env.pos.copy()
+    _, r, term, trunc, info = env.step(1)
+    assert r == -1.0 and not term and info["collisions"] == 1
+    assert np.array_equal(env.pos, p0)
+    # a low building is flown over
+    low = Scene(buildings=(Building(200, 30, 100, 20, 90),), base_stations=(BaseStation(400, 400),))
+    env = ConnectivityCity("discrete", start=2, scene=low)
+    env.reset(seed=0)
+    _, r, *_ = env.step(1)
+    assert r != -1.0 and env.pos[1] == pytest.approx(30.0)
+
+
+def test_episode_ends_at_goal_out_of_area_and_step_limit():
+    env = ConnectivityCity("continuous", start=2)
+    env.reset(seed=0)
+    _, r, term, _, _ = env.step(np.array([0.0, -1.0], dtype=np.float32))  # south: leaves the area
+    assert term and r == env.config.out_of_area_penalty
+    env.reset(seed=0)
+    term = False
+    while not term:  # fly straight at the goal from [200, 0]: no building on the way
+        d = env.goal - env.pos
+        _, r, term, trunc, info = env.step(d.astype(np.float32) / np.abs(d).max())
+        assert not trunc
+    assert info["reached_goal"] and np.linalg.norm(env.pos - env.goal) <= 50
+    env = ConnectivityCity("discrete", start=2, config=CityConfig(max_steps=3))
+    env.reset(seed=0)
+    out = [env.step(3) for _ in range(3)]  # west along the bottom edge... stays inside
+    assert out[-1][3] and not out[-1][2]
+
+
+def test_state_layout_and_normalisation():
+    env = ConnectivityCity("discrete", start=1)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (20,) and obs.dtype == np.float32
+    assert obs[0] == pytest.approx(70 / 500) and obs[1] == 0 and obs[2] == 0.5 and obs[3] == 1.0
+    b0 = env.scene.buildings[0]
+    assert obs[4:9] == pytest.approx([(b0.x - b0.width / 2) / 500, (b0.x + b0.width / 2) / 500,
+                                      (b0.y - b0.depth / 2) / 500, (b0.y + b0.depth / 2) / 500,
+                                      b0.height / 150], abs=1e-6)
+    assert obs[-1] == pytest.approx(np.clip(info["sinr_db"] / 70, 0, 1), abs=1e-6)
+
+
+def test_random_start_is_seeded():
+    env = ConnectivityCity(start="random")
+    a = [env.reset(seed=s)[1]["position"].tolist() for s in range(8)]
+    b = [env.reset(seed=s)[1]["position"].tolist() for s in range(8)]
+    assert a == b and len({tuple(p) for p in a}) > 1
+
+
+def test_render_draws_heatmap_and_path():
+    env = ConnectivityCity("discrete", start=0, render_mode="rgb_array")
+    env.reset(seed=0)
+    img0 = env.render()
+    for _ in range(4):
+        env.step(1)
+    img1 = env.render()
+    assert img0.shape == img1.shape and img0.shape[2] == 3 and img0.dtype == np.uint8
+    assert (img0 != img1).any()  # the path shows
+
+
+def test_bad_inputs_are_clear():
+    with pytest.raises(ValueError, match="unknown start point"):
+        ConnectivityCity(start=5)
+    with pytest.raises(ValueError, match="unknown start point"):
+        ConnectivityCity(start=(10, 10))
+    with pytest.raises(ValueError, match="valid starts"):
+        ConnectivityCity(start="north")
+    with pytest.raises(ValueError, match=r"omega1 .* \(0, 1\]"):
+        ConnectivityCity(omega=(0.0, 0.5))
+    with pytest.raises(ValueError, match=r"omega2 .* \[0, 1\]"):
+        ConnectivityCity(omega=(0.5, 1.5))
+    with pytest.raises(ValueError, match="overlaps building"):
+        default_scene().with_base_stations([(110, 200), (420, 110), (330, 440)])
+    with pytest.raises(ValueError, match="action_mode"):
+        ConnectivityCity("hybrid")
+    env = ConnectivityCity("discrete")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="0..7"):
+        env.step(8)

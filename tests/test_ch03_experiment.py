@@ -1,0 +1,176 @@
+"""Experiment ch03: configs against the thesis, pretrained agents, the run, the CLI."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from navlab.envs.connectivity_city import START_POINTS
+from navlab.experiments import ch03, get
+from navlab.papers import table
+from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pretrained, pretrained_dir
+
+
+def _table_values(name: str) -> dict:
+    t = table(ch03.STUDY, name)
+    return dict(zip(t["parameter"], t["value"]))
+
+
+def test_full_budget_uses_tables_5_2_and_5_3():
+    a2c = ch03.CONFIG.a2c("full")
+    for k, v in _table_values("table5_2").items():
+        assert getattr(a2c, k) == pytest.approx(v), k
+    dqn = ch03.CONFIG.dqn("full")
+    for k, v in _table_values("table5_3").items():
+        assert getattr(dqn, k) == pytest.approx(v), k
+    # and the SB3 models built at full really carry them
+    env = ch03.make_env("DQN")
+    m = ch03.build_model("DQN", env, "full", 0)
+    assert (m.learning_rate, m.gamma, m.buffer_size, m.batch_size, m.learning_starts,
+            m.exploration_fraction, m.target_update_interval) == (1e-4, 0.9, 1_000_000, 32, 5000, 0.2, 10_000)
+    m = ch03.build_model("A2C", ch03.make_env("A2C"), "full", 0)
+    assert (m.learning_rate, m.gamma, m.ent_coef) == (7e-4, 0.9, 1e-4)
+
+
+def test_radio_defaults_are_table_4_2():
+    from navlab.envs.radio import RadioParams
+
+    t = _table_values("table4_2")
+    r = RadioParams()
+    assert (r.tx_power_w, r.beamwidth_deg, r.los_exponent, r.nlos_exponent, r.near_field_db, r.noise_w,
+            r.bs_elements) == (t["tx_power_w"], t["beamwidth_deg"], t["los_exponent"], t["nlos_exponent"],
+                               t["near_field_db"], t["noise_w"], t["bs_elements"])
+
+
+def test_paper_tables_load_with_provenance():
+    paper = ch03.paper_results()
+    assert set(paper["start"]) == set(ch03.START_LABELS)
+    assert set(paper["algorithm"]) == {"A2C", "DQN"}
+    t = table(ch03.STUDY, "table5_4")
+    assert t.attrs["paper_table"] == "Table 5.4"
+    a2c = t[t.algorithm == "A2C"].iloc[0]
+    assert a2c["avg_sinr_db"] == 19.02 and a2c["flight_distance_m"] == 521
+
+
+SHIPPED = list_pretrained(ch03.CHAPTER)
+
+
+def test_pretrained_agents_are_shipped_small_and_recorded():
+    assert len(SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
+    size = sum(p.stat().st_size for p in pretrained_dir(ch03.CHAPTER).iterdir())
+    assert size < 3 * 2**20
+    for rec in SHIPPED:
+        assert rec.command.startswith("navlab train ch03")
+        assert rec.budget == "quick"
+        assert rec.env_params["env"] == "ConnectivityCity"
+        assert rec.algorithm in ch03.ALGORITHMS
+
+
+@pytest.mark.parametrize("rec", SHIPPED, ids=[r.name for r in SHIPPED])
+def test_each_pretrained_agent_loads_and_flies(rec):
+    omega = (rec.env_params["config"]["omega1"], rec.env_params["config"]["omega2"])
+    model = ch03.load_agent(rec.algorithm, rec.seed, omega)
+    flights = [ch03.fly(model, rec.algorithm, s, omega) for s in range(len(START_POINTS))]
+    for f in flights:
+        assert len(f["path"]) >= 2 and np.isfinite(f["sinr"]).all()
+    # the quick budget must reach the goal from all three starts (the issue's requirement)
+    assert [f["reached_goal"] for f in flights] == [True, True, True]
+    assert rec.extra["reached_goal"] == [True, True, True]
+
+
+def test_mismatched_env_params_fail_with_what_differs(tmp_path):
+    rec = next(r for r in SHIPPED if r.algorithm == "DQN")
+    params = ch03.current_env_params("DQN", (rec.env_params["config"]["omega1"],
+                                             rec.env_params["config"]["omega2"]))
+    assert load_pretrained(rec.path, params) is not None
+    params["config"]["omega2"] = 0.123
+    params["scene"]["base_stations"][0] = [100.0, 100.0, 20.0]
+    with pytest.raises(PretrainedMismatchError) as err:
+        load_pretrained(rec.path, params)
+    msg = str(err.value)
+    assert "config.omega2" in msg and "scene.base_stations" in msg and "navlab train ch03" in msg
+    # an agent recorded on other env parameters, loaded through the chapter's loader
+    folder = tmp_path / "agents"
+    folder.mkdir()
+    shutil.copy(rec.path, folder / rec.path.name)
+    meta = json.loads(rec.path.with_suffix(".json").read_text())
+    meta["env_params"]["config"]["step_length"] = 25.0
+    (folder / rec.path.with_suffix(".json").name).write_text(json.dumps(meta))
+    with pytest.raises(PretrainedMismatchError, match="config.step_length: recorded 25.0, current 30.0"):
+        ch03.load_agent("DQN", rec.seed, (rec.env_params["config"]["omega1"],
+                                           rec.env_params["config"]["omega2"]), folder=folder)
+
+
+def test_missing_agent_says_how_to_make_it(tmp_path):
+    with pytest.raises(FileNotFoundError, match="navlab train ch03"):
+        ch03.load_agent("A2C", 0, folder=tmp_path)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        ch03.make_env("PPO")
+
+
+def test_run_smoke_tables_figures_and_reproducible():
+    r1 = ch03.run(budget="smoke", seeds=[0], progress=False)
+    r2 = ch03.run(budget="smoke", seeds=[0], progress=False)
+    pd.testing.assert_frame_equal(r1.tables["metrics_per_seed"], r2.tables["metrics_per_seed"])
+    ours = r1.tables["metrics_per_seed"]
+    assert len(ours) == 2 * 3
+    side = r1.tables["tables5_4_to_5_6_side_by_side"]
+    assert "avg_sinr_db (paper: thesis Tables 5.4–5.6)" in side.columns
+    assert len(side) == 6 and (side["budget"] == "smoke").all()
+    claim = r1.tables["claim_check"]
+    assert list(claim["start"]) == list(ch03.START_LABELS)
+    # the claim column is computed from our numbers
+    row = ours.groupby(["start", "algorithm"])["avg_sinr_db"].mean()
+    for _, c in claim.iterrows():
+        assert c["A2C higher avg SINR (ours)"] == (row[(c["start"], "A2C")] > row[(c["start"], "DQN")])
+    assert set(r1.figures) == {"heatmap", "trajectories", "sinr_along_flight"}
+    assert set(r1.tables["verdicts"]["holds here"]) <= {"yes", "partly", "no"}
+    import matplotlib.pyplot as plt
+    plt.close("all")
+
+
+def test_verdicts_follow_the_numbers():
+    rows = []
+    for seed, (a_sinr, d_sinr, a_dist, d_dist) in enumerate([(60, 50, 500, 510), (61, 52, 500, 505)]):
+        for s in ch03.START_LABELS:
+            rows.append({"start": s, "algorithm": "A2C", "seed": seed, "avg_sinr_db": a_sinr, "best_sinr_db": 66,
+                         "worst_sinr_db": 40, "flight_distance_m": a_dist, "reached_goal": True})
+            rows.append({"start": s, "algorithm": "DQN", "seed": seed, "avg_sinr_db": d_sinr, "best_sinr_db": 66,
+                         "worst_sinr_db": 40, "flight_distance_m": d_dist, "reached_goal": True})
+    ours = pd.DataFrame(rows)
+    v = ch03.verdicts(ours).set_index("claim (thesis, Section 5.4)")["holds here"]
+    assert list(v) == ["yes", "yes", "yes", "yes"]
+    ours.loc[(ours.start == "[0, 0]") & (ours.algorithm == "A2C"), "avg_sinr_db"] = 40
+    ours.loc[(ours.start == "[70, 0]") & (ours.algorithm == "A2C"), "flight_distance_m"] = 700
+    v = ch03.verdicts(ours)["holds here"].tolist()
+    assert v[:2] == ["partly", "partly"]
+    ours["avg_sinr_db"] = np.where(ours.algorithm == "A2C", 0, 50)
+    assert ch03.verdicts(ours)["holds here"].iloc[0] == "no"
+
+
+def test_train_smoke_writes_loadable_records(tmp_path):
+    paths = ch03.train(budget="smoke", seeds=[3], out_dir=tmp_path, progress=False,
+                       command="navlab train ch03 --budget smoke --seed 3")
+    assert len(paths) == 2 * len(ch03.OMEGA_SETTINGS)
+    assert not list(tmp_path.glob("*.tmp"))
+    rec = json.loads(paths[0].with_suffix(".json").read_text())
+    assert rec["seed"] == 3 and rec["budget"] == "smoke" and rec["command"].endswith("--seed 3")
+    assert rec["env_params"]["scene"]["buildings"]
+    model = ch03.load_agent("DQN", 3, folder=tmp_path)
+    assert ch03.fly(model, "DQN", 0)["steps"] > 0
+
+
+def test_training_is_reproducible():
+    a, _, _ = ch03.train_agent("A2C", "smoke", 1, timesteps=100)
+    b, _, _ = ch03.train_agent("A2C", "smoke", 1, timesteps=100)
+    fa, fb = ch03.fly(a, "A2C", 1), ch03.fly(b, "A2C", 1)
+    assert np.array_equal(fa["path"], fb["path"])
+
+
+def test_experiment_is_registered():
+    exp = get("ch03")
+    assert exp.train is ch03.train and exp.default_seeds("quick") == [0, 1, 2]

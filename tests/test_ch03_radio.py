@@ -1,0 +1,167 @@
+"""The radio model of chapter 03 (thesis Eqs. 1–5) against a plain scalar evaluation and physics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from navlab.envs.connectivity_city import default_scene
+from navlab.envs.radio import (BaseStation, Building, RadioParams, Scene, heatmap, radio_map,
+                               segment_hits_boxes, sinr_db)
+
+
+# ---------------------------------------------------------------- a plain, loop-based reference
+def _seg_hits_box_scalar(p, q, box, n=2000):
+    """Sample the segment densely (independent of the slab test)."""
+    x0, x1, y0, y1, h = box
+    t = np.arange(1, n) / n
+    x, y, z = (p[k] + t * (q[k] - p[k]) for k in range(3))
+    return bool(np.any((x0 < x) & (x < x1) & (y0 < y) & (y < y1) & (0 < z) & (z < h)))
+
+
+def _scalar_sinr_db(point, scene: Scene) -> tuple[float, int]:
+    r = scene.radio
+    th = math.radians(r.beamwidth_deg)
+    eta = 16 * math.pi / th**2
+    c = 10 ** (r.near_field_db / 10)
+    powers, phis, dhs, xs, azs = [], [], [], [], []
+    for b in scene.base_stations:
+        x = math.hypot(point[0] - b.x, point[1] - b.y)
+        dh = point[2] - b.height
+        phi = math.atan2(abs(dh), x)
+        u = math.sin(phi)
+        kappa = r.bs_elements if abs(u) < 1e-9 else (
+            math.sin(r.bs_elements * math.pi / 2 * u) ** 2 / math.sin(math.pi / 2 * u) ** 2 / r.bs_elements)
+        blocked = any(_seg_hits_box_scalar(point, (b.x, b.y, b.height), (*bd.bounds, bd.height))
+                      for bd in scene.buildings)
+        beta = r.nlos_exponent if blocked else r.los_exponent
+        powers.append(r.tx_power_w * eta * kappa * c * (x**2 + dh**2) ** (-beta / 2))
+        phis.append(phi), dhs.append(dh), xs.append(x)
+        azs.append(math.atan2(b.y - point[1], b.x - point[0]))
+    best, best_j = -1.0, -1
+    for j in range(len(powers)):
+        phi, dh = phis[j], abs(dhs[j])
+        if th / 2 < phi < math.pi / 2 - th / 2:
+            R = dh / math.tan(phi - th / 2)
+        elif phi > math.pi / 2 - th / 2:
+            R = dh / math.tan(math.pi / 2 - th)
+        else:
+            R = math.inf
+        rr = dh / math.tan(phi + th / 2) if phi < math.pi / 2 - th / 2 else 0.0
+        interf = 0.0
+        for k in range(len(powers)):
+            if k == j:
+                continue
+            daz = (azs[k] - azs[j] + math.pi) % (2 * math.pi) - math.pi
+            if rr <= xs[k] <= R and (not r.interference_sector or abs(daz) <= th / 2):
+                interf += powers[k]
+        s = powers[j] / (interf + r.noise_w)
+        if s > best:
+            best, best_j = s, j
+    return 10 * math.log10(best), best_j
+
+
+def _scene_many_bs() -> Scene:
+    # BSs bunched so that interferers fall into the annulus for many points
+    return Scene(buildings=default_scene().buildings,
+                 base_stations=(BaseStation(60, 330), BaseStation(420, 110), BaseStation(330, 440),
+                                BaseStation(480, 480), BaseStation(250, 20), BaseStation(10, 10),
+                                BaseStation(40, 40), BaseStation(70, 70), BaseStation(470, 250)))
+
+
+@pytest.mark.parametrize("sector", [True, False])
+def test_vectorised_matches_scalar(sector):
+    base = _scene_many_bs()
+    scene = Scene(base.buildings, base.base_stations, radio=RadioParams(interference_sector=sector))
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(0, 500, 80), rng.uniform(0, 500, 80), np.full(80, 100.0)])
+    got, serving = sinr_db(pts, scene, return_serving=True)
+    n_interfered = 0
+    for i, p in enumerate(pts):
+        ref, j = _scalar_sinr_db(p, scene)
+        assert got[i] == pytest.approx(ref, abs=1e-6), f"point {p}"
+        assert serving[i] == j
+        n_interfered += radio_map(p, scene).snr_db[0] - got[i] > 1e-6
+    assert n_interfered >= 2, "the test points should exercise the interference path"
+
+
+def test_los_sinr_falls_with_distance_from_lone_bs():
+    scene = Scene(buildings=(), base_stations=(BaseStation(250, 250),))
+    # beyond the last ULA null (sin φ = 1/8, x ≈ 630 m) the pattern is monotone; check the first lobe
+    # region pattern-free by keeping φ fixed: move along the ray from the BS at 100 m altitude ...
+    xs = np.linspace(0, 245, 50)
+    pts = np.column_stack([250 + xs, np.full_like(xs, 250), np.full_like(xs, 100)])
+    res = radio_map(pts, scene)
+    assert res.los.all()
+    # ... and compare with the distance law alone: SINR + 10 log10 κ must fall strictly
+    r = RadioParams()
+    phi = np.arctan2(80, xs)
+    u = np.sin(phi)
+    kappa = np.where(u < 1e-12, 8.0, np.sin(4 * np.pi * u) ** 2 / np.maximum(np.sin(np.pi / 2 * u) ** 2, 1e-300) / 8)
+    path_part = res.sinr_db - 10 * np.log10(np.maximum(kappa, 1e-300))
+    assert np.all(np.diff(path_part) < 0)
+    # and at a fixed elevation angle (so κ fixed), the SINR falls with distance for the real function
+    far = np.array([[250 + 80 * k, 250, 20 + 80 * k] for k in (1, 2, 3)], dtype=float)  # φ = 45° each
+    s = sinr_db(far, scene)
+    assert s[0] > s[1] > s[2]
+    assert s[0] - s[1] == pytest.approx(10 * r.los_exponent * math.log10(2), abs=1e-9)
+
+
+def test_building_lowers_sinr_by_nlos_exponent():
+    p = np.array([[250.0, 400.0, 100.0]])
+    clear = Scene(buildings=(), base_stations=(BaseStation(250, 250),))
+    wall = Scene(buildings=(Building(250, 330, 40, 20, 110),), base_stations=(BaseStation(250, 250),))
+    d = math.hypot(150, 80)
+    r = RadioParams()
+    drop = float(sinr_db(p, clear)[0] - sinr_db(p, wall)[0])
+    assert drop == pytest.approx(10 * (r.nlos_exponent - r.los_exponent) * math.log10(d), abs=1e-9)
+    assert not radio_map(p, wall).los[0, 0]
+    # a low building next to the segment does not block
+    low = Scene(buildings=(Building(300, 330, 20, 20, 110),), base_stations=(BaseStation(250, 250),))
+    assert radio_map(p, low).los[0, 0]
+
+
+def test_no_interferer_in_annulus_gives_snr():
+    # serving BS straight ahead (north); the other BS behind the UAV (south): outside the sector
+    scene = Scene(buildings=(), base_stations=(BaseStation(250, 400), BaseStation(250, 50)))
+    p = np.array([[250.0, 300.0, 100.0]])
+    res = radio_map(p, scene)
+    assert res.serving[0] == 0
+    assert res.sinr_db[0] == pytest.approx(res.snr_db[0], abs=1e-12)
+    alone = Scene(buildings=(), base_stations=(BaseStation(250, 400),))
+    assert res.sinr_db[0] == pytest.approx(sinr_db(p, alone)[0], abs=1e-12)
+    # an interferer put inside the annulus (same bearing, farther) does lower the SINR
+    inside = Scene(buildings=(), base_stations=(BaseStation(250, 400), BaseStation(250, 440)))
+    rr = radio_map(p, inside)
+    assert rr.sinr_db[0] < rr.snr_db[0] - 1.0
+
+
+def test_segment_box_slab_test():
+    box = np.array([[0.0, 10.0, 0.0, 10.0, 50.0]])
+    assert segment_hits_boxes(np.array([-5, 5, 20.0]), np.array([15, 5, 20.0]), box)[0]
+    assert not segment_hits_boxes(np.array([-5, 5, 60.0]), np.array([15, 5, 60.0]), box)[0]
+    assert not segment_hits_boxes(np.array([-5, -5, 20.0]), np.array([-1, 15, 20.0]), box)[0]
+    # parallel to an axis and entirely outside
+    assert not segment_hits_boxes(np.array([20, 0, 20.0]), np.array([20, 10, 20.0]), box)[0]
+
+
+def test_heatmap_shape_and_finite():
+    xs, ys, s = heatmap(default_scene(), 2.0)
+    assert s.shape == (250, 250) and xs.shape == (250,)
+    assert np.isfinite(s).all()
+
+
+def test_bad_input_errors():
+    scene = default_scene()
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        sinr_db(np.zeros((4, 2)), scene)
+    with pytest.raises(ValueError, match="NaN"):
+        sinr_db(np.array([[np.nan, 0, 100]]), scene)
+    with pytest.raises(ValueError, match="overlaps building 0"):
+        Scene(buildings=(Building(100, 100, 50, 50, 90),), base_stations=(BaseStation(110, 90),))
+    with pytest.raises(ValueError, match="outside"):
+        Scene(buildings=(), base_stations=(BaseStation(600, 90),))
+    with pytest.raises(ValueError, match="beamwidth"):
+        RadioParams(beamwidth_deg=0)
