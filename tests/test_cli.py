@@ -38,3 +38,16 @@ def test_console_script_runs_ch01_on_one_map(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (out / "summary.csv").exists() and (out / "table2_environment_1.csv").exists()
     assert (out / "paths_cliff_world.png").stat().st_size > 1000
+
+
+def test_sweep_subcommand_hands_over_and_rejects_unknown(capsys):
+    assert main(["sweep", "ch01"]) == 2
+    assert "no sweep" in capsys.readouterr().err
+    assert main(["sweep", "ch99"]) == 2
+    assert main(["sweep", "ch04", "--budget", "enormous"]) == 2
+    assert "enormous" in capsys.readouterr().err
+
+
+def test_n_jobs_only_where_supported(capsys):
+    assert main(["run", "ch01", "--budget", "smoke", "--n-jobs", "2"]) == 2
+    assert "n-jobs" in capsys.readouterr().err

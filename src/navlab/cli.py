@@ -3,6 +3,7 @@
     navlab list
     navlab run ch01 --budget quick --seed 0-9 --out results/ch01
     navlab train ch03 --budget quick --seed 0
+    navlab sweep ch04 --budget quick --seeds 0-2 --backend ray --address auto
 
 Errors (unknown experiment, unknown budget, bad seeds) exit with status 2 and one clear line.
 """
@@ -10,6 +11,8 @@ Errors (unknown experiment, unknown budget, bad seeds) exit with status 2 and on
 from __future__ import annotations
 
 import argparse
+import importlib
+import inspect
 import shlex
 import sys
 from pathlib import Path
@@ -33,6 +36,15 @@ def _parser() -> argparse.ArgumentParser:
                        help="seeds: '0', '0,1,2' or '0-9' (default: the experiment's own)")
         s.add_argument("--out", default=None, help="output folder")
         s.add_argument("--no-progress", action="store_true", help="hide progress bars")
+        if name == "run":
+            s.add_argument("--n-jobs", type=int, default=None,
+                           help="worker processes, for experiments that support them (ch04)")
+    sw = sub.add_parser("sweep", help="run an experiment's resumable sweep (one result file per run)",
+                        description="Options after the experiment name go to its sweep module, e.g. "
+                                    "--budget full --seeds 0-2 --backend ray --address auto --n-jobs 2 "
+                                    "(see `navlab sweep ch04 --help`).")
+    sw.add_argument("experiment", help="an experiment with a sweep module (ch04)")
+    sw.add_argument("rest", nargs=argparse.REMAINDER, help="passed on to the sweep")
     return p
 
 
@@ -44,6 +56,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 extra = "  [train]" if exp.train else ""
                 print(f"{name}  {exp.title}{extra}")
             return 0
+        if args.command == "sweep":
+            return _sweep(args.experiment, args.rest)
         exp = get(args.experiment)
         budget = resolve_budget(args.budget)
         seeds = parse_seeds(args.seeds, budget, exp)
@@ -55,7 +69,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "run":
         out = Path(args.out or f"results/{exp.name}")
         print(f"navlab: running {exp.name} at budget {budget!r} over seeds {seeds}")
-        result = exp.run(budget=budget, seeds=seeds, progress=progress)
+        kwargs = {}
+        if args.n_jobs is not None:
+            if "n_jobs" not in inspect.signature(exp.run).parameters:
+                print(f"navlab: error: experiment {exp.name!r} does not take --n-jobs", file=sys.stderr)
+                return 2
+            kwargs["n_jobs"] = args.n_jobs
+        result = exp.run(budget=budget, seeds=seeds, progress=progress, **kwargs)
         for path in result.save(out):
             print(f"wrote {path}")
         return 0
@@ -69,6 +89,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     for path in exp.train(budget=budget, seeds=seeds, out_dir=out_dir, progress=progress, command=command):
         print(f"wrote {path}")
     return 0
+
+
+def _sweep(experiment: str, rest: Sequence[str]) -> int:
+    """Hand over to ``navlab.experiments.<experiment>_sweep.main(rest)``."""
+    get(experiment)  # a clear error for an unknown experiment
+    try:
+        module = importlib.import_module(f"navlab.experiments.{experiment}_sweep")
+    except ModuleNotFoundError:
+        raise KeyError(f"experiment {experiment!r} has no sweep") from None
+    return int(module.main(list(rest)) or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

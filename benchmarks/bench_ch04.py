@@ -1,0 +1,82 @@
+"""Chapter 04 speed figures, all measured in this run (one torch thread).
+
+    python benchmarks/bench_ch04.py [--steps 5000] [--ppo-steps 8192]
+
+Prints: env steps/s of USVEnv (CA1) with SLSQP allocation and with allocation off (direct
+thruster commands) beside CartPole-v1; the allocator's time per call; PPO training steps/s on CA1
+(allocation off) beside PPO on CartPole-v1 with the same hyperparameters; and their ratios.
+Target of issue 4: PPO on CA1 within 2x of PPO on CartPole per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+
+def env_rate(env: gym.Env, steps: int) -> float:
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def allocator_call_time(calls: int) -> float:
+    from navlab.envs.usv import ThrustAllocator
+
+    rng = np.random.default_rng(0)
+    alloc = ThrustAllocator()
+    tau = np.zeros(3)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        tau = 0.9 * tau + 0.1 * rng.uniform([-200, -150, -300], [400, 150, 300])  # a smooth command
+        alloc.allocate(tau)
+    return (time.perf_counter() - t0) / calls
+
+
+def ppo_rate(env: gym.Env, steps: int) -> float:
+    from navlab.experiments.ch04 import _ppo
+
+    model = _ppo(env, seed=0)
+    t0 = time.perf_counter()
+    model.learn(steps)
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    from navlab.envs.usv import USVEnv, USVParams
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--ppo-steps", type=int, default=8192)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, torch threads 1")
+    direct = env_rate(USVEnv(USVParams(scenario="CA1", allocation="direct")), args.steps)
+    slsqp = env_rate(USVEnv(USVParams(scenario="CA1", allocation="slsqp")), max(args.steps // 5, 200))
+    cart = env_rate(gym.make("CartPole-v1"), args.steps * 4)
+    per_call = allocator_call_time(500)
+    print(f"env steps/s  CA1 allocation off (direct): {direct:10.0f}")
+    print(f"env steps/s  CA1 SLSQP allocation:        {slsqp:10.0f}")
+    print(f"env steps/s  CartPole-v1:                 {cart:10.0f}")
+    print(f"SLSQP allocator: {per_call * 1e3:.3f} ms per call")
+    print(f"ratio CartPole / CA1-direct env steps: {cart / direct:.1f}x;  CA1-direct / CA1-SLSQP: {direct / slsqp:.1f}x")
+    ppo_ca1 = ppo_rate(USVEnv(USVParams(scenario="CA1", allocation="direct")), args.ppo_steps)
+    ppo_cart = ppo_rate(gym.make("CartPole-v1"), args.ppo_steps)
+    print(f"PPO train steps/s  CA1 (allocation off): {ppo_ca1:8.0f}")
+    print(f"PPO train steps/s  CartPole-v1:          {ppo_cart:8.0f}")
+    ratio = ppo_cart / ppo_ca1
+    print(f"ratio PPO CartPole / PPO CA1: {ratio:.2f}x  (target <= 2x: {'met' if ratio <= 2 else 'NOT met'})")
+
+
+if __name__ == "__main__":
+    main()

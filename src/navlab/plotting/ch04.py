@@ -1,0 +1,162 @@
+"""Figures of chapter 04: reward-coloured trajectories (Figs. 7, 9, 12), box plots (8a, 10a, 13a),
+speed-clearance scatter (8b, 10b, 13b), TTC-PET scatter (11, 14) and the reward field."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+from matplotlib.collections import LineCollection
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
+
+MARKERS = {"1": "o", "2": "^", "3": "s"}  # gamma_OA index -> marker (as the paper's symbols)
+COLOURS = {"1": "tab:red", "2": "tab:green", "3": "tab:blue"}  # gamma_TC index -> colour
+
+
+def _style(name: str) -> tuple[str, str]:
+    parts = name.split("_")
+    if len(parts) >= 3:
+        return MARKERS.get(parts[1], "o"), COLOURS.get(parts[2], "k")
+    return "o", "k"
+
+
+def draw_episode(ax, rec: dict, show_colorbar: bool = False):
+    """Draw one episode record (:meth:`USVEnv.episode_record`) on ``ax``: workspace, buoys,
+    other vessels' tracks (grey, light = early), the WAM-V path coloured by per-step reward
+    (blue positive, red negative), start and target."""
+    R = rec["workspace_radius"]
+    ax.add_patch(_circle((0, 0), R, fill=False, ls="--", color="0.6"))
+    path, rewards = np.asarray(rec["path"]), np.asarray(rec["rewards"])
+    opath = np.asarray(rec["obstacle_path"])
+    nb = rec["n_buoys"]
+    if opath.ndim == 3 and opath.shape[1]:
+        for j in range(nb):
+            ax.add_patch(_circle(opath[0, j], rec["buoy_radius"] * 2, color="orange"))
+        for j in range(nb, opath.shape[1]):
+            tr = opath[:, j, :]
+            ax.scatter(tr[:, 0], tr[:, 1], c=np.linspace(0.85, 0.3, len(tr)), cmap="gray", vmin=0, vmax=1, s=4)
+    lc = None
+    if len(path) > 1 and len(rewards):
+        segs = np.stack([path[:-1], path[1:]], axis=1)
+        vmax = max(float(np.max(np.abs(rewards[:-1]))) if len(rewards) > 1 else 0.1, 1e-3)
+        lc = LineCollection(segs, cmap="coolwarm_r", norm=TwoSlopeNorm(0.0, -vmax, vmax), linewidth=2)
+        lc.set_array(np.asarray(rewards[: len(segs)]))
+        ax.add_collection(lc)
+    ax.plot(*rec["start"], "ks", ms=5)
+    ax.add_patch(_circle(rec["target"], rec["target_radius"], fill=False, color="green"))
+    ax.plot(*rec["target"], "g*", ms=10)
+    lim = min(R, 110.0) if rec["scenario"] != "CA3" else 150.0
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if show_colorbar and lc is not None:
+        ax.figure.colorbar(lc, ax=ax, label="reward per step")
+    return lc
+
+
+def _circle(c, r, **kw):
+    from matplotlib.patches import Circle
+
+    return Circle(tuple(c), r, **kw)
+
+
+def trajectories(records: Sequence[dict], title: str = "", ncols: int = 4) -> Figure:
+    """Up to ``ncols`` episodes side by side, path coloured by reward (Figs. 7, 9, 12)."""
+    recs = list(records)[:ncols]
+    fig = Figure(figsize=(3.2 * max(len(recs), 1), 3.4))
+    for k, rec in enumerate(recs):
+        ax = fig.add_subplot(1, max(len(recs), 1), k + 1)
+        draw_episode(ax, rec, show_colorbar=(k == len(recs) - 1))
+        ax.set_title(f"episode {k}: {len(rec['rewards'])} steps", fontsize=9)
+    if not recs:
+        fig.add_subplot(111).text(0.5, 0.5, "no episodes", ha="center")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def boxplots(episodes: pd.DataFrame, title: str = "") -> Figure:
+    """Box plots of minimum obstacle distance and theoretical mean velocity over successful
+    episodes, one box per agent, mean marked with a red cross (Figs. 8a, 10a, 13a)."""
+    ok = episodes[episodes["outcome"] == "target_reached"]
+    names = list(dict.fromkeys(episodes["name"]))
+    fig = Figure(figsize=(11, 3.6))
+    for k, (col, label) in enumerate([("min_distance", "minimum obstacle distance [m]"),
+                                      ("mean_velocity", "theoretical mean velocity [m/s]")]):
+        ax = fig.add_subplot(1, 2, k + 1)
+        data = [ok.loc[ok["name"] == n, col].dropna().to_numpy() for n in names]
+        ax.boxplot([d if len(d) else [np.nan] for d in data], showfliers=False)
+        ax.set_xticks(range(1, len(names) + 1), names, rotation=60, fontsize=8)
+        ax.plot(range(1, len(names) + 1), [d.mean() if len(d) else np.nan for d in data], "rx")
+        ax.set_ylabel(label)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def speed_clearance(summary: pd.DataFrame, title: str = "") -> Figure:
+    """Mean velocity over mean minimum distance, one point per agent (Figs. 8b, 10b, 13b);
+    marker = gamma_OA (o 0.1, ^ 1, s 5), colour = gamma_TC (red 0.025, green 0.05, blue 0.1)."""
+    fig = Figure(figsize=(5, 4))
+    ax = fig.add_subplot(111)
+    for _, row in summary.iterrows():
+        m, c = _style(row["name"])
+        face = "none" if row["name"].endswith("_D1") else c
+        ax.scatter(row["min_distance"], row["mean_velocity"], marker=m, edgecolors=c, facecolors=face, s=60,
+                   hatch="xx" if row["name"].endswith("_D2") else None)
+        ax.annotate(row["name"], (row["min_distance"], row["mean_velocity"]), fontsize=7, xytext=(3, 3),
+                    textcoords="offset points")
+    ax.set_xlabel("mean minimum obstacle distance [m]")
+    ax.set_ylabel("mean theoretical velocity [m/s]")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def ttc_pet(episodes: pd.DataFrame, names: Sequence[str] | None = None, title: str = "") -> Figure:
+    """Minimum TTC against PET per episode, for dynamic encounters (Figs. 11, 14)."""
+    fig = Figure(figsize=(5, 4))
+    ax = fig.add_subplot(111)
+    names = list(names) if names is not None else list(dict.fromkeys(episodes["name"]))
+    shown = 0
+    for n in names:
+        g = episodes[episodes["name"] == n]
+        g = g[np.isfinite(g["pet"]) & np.isfinite(g["min_ttc"]) & (g["min_ttc"] > 0)]
+        m, c = _style(n)
+        ax.scatter(g["pet"], g["min_ttc"], marker=m, color=c, alpha=0.6, s=20, label=f"{n} ({len(g)})")
+        shown += len(g)
+    ax.set_xlabel("PET [s] (Eq. 15)")
+    ax.set_ylabel("minimum TTC [s] (Eqs. 13-14)")
+    if shown:
+        ax.set_yscale("log")
+        ax.legend(fontsize=7, ncol=2)
+    else:
+        ax.text(0.5, 0.5, "no encounter with crossing paths\n(PET undefined in every episode)",
+                ha="center", va="center", transform=ax.transAxes)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def reward_field(field: dict, title: str = "") -> Figure:
+    """Per-step reward over the map (from :func:`navlab.widgets.ch04.reward_field`)."""
+    fig = Figure(figsize=(5.2, 4.4))
+    ax = fig.add_subplot(111)
+    r = field["reward"]
+    vmax = max(float(np.nanmax(np.abs(r))), 1e-6)
+    im = ax.pcolormesh(field["x"], field["y"], r, cmap="coolwarm_r", norm=TwoSlopeNorm(0.0, -vmax, vmax), shading="auto")
+    fig.colorbar(im, ax=ax, label="R_TC + R_OA per step")
+    ob = np.asarray(field["obstacles"]).reshape(-1, 2)
+    if len(ob):
+        ax.plot(ob[:, 0], ob[:, 1], "ko", ms=4)
+    ax.plot(*field["target"], "g*", ms=12)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or field.get("title", ""))
+    fig.tight_layout()
+    return fig

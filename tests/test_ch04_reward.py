@@ -1,0 +1,90 @@
+"""reward_terms (Eqs. 9-12) and the weights dataclass."""
+
+import numpy as np
+import pytest
+
+from navlab.envs.usv import GAMMA_OA_GRID, GAMMA_TC_GRID, RewardConfig, RewardConfigError, grid_names, reward_terms
+
+
+def test_target_course_term_eq10():
+    cfg = RewardConfig(gamma_tc=0.1, delta=5)
+    assert reward_terms(0.0, [], cfg).target_course == pytest.approx(0.1)
+    assert reward_terms(np.pi, [], cfg).target_course == pytest.approx(0.1 * np.exp(-5))
+    chi = np.pi / 2
+    assert reward_terms(chi, [], cfg).target_course == pytest.approx(0.1 * np.exp(5 * (0.5 - 1)))
+
+
+def test_obstacle_term_eq11_sums_over_obstacles():
+    cfg = RewardConfig(gamma_oa=5.0, beta=25.0)
+    r = reward_terms(0.0, [25.0, 50.0, np.inf], cfg).obstacle_avoidance
+    assert r == pytest.approx(-5 * (np.exp(-1) + np.exp(-16)))
+    assert reward_terms(0.0, [0.0], cfg).obstacle_avoidance == pytest.approx(-5.0)
+    assert reward_terms(0.0, [], cfg).obstacle_avoidance == 0.0
+
+
+def test_terminal_term_eq12():
+    cfg = RewardConfig()
+    assert reward_terms(0, [], cfg, outcome="target_reached").terminal == 20
+    assert reward_terms(0, [], cfg, outcome="collision").terminal == -20
+    assert reward_terms(0, [], cfg, outcome="exited_workspace").terminal == -20
+    assert reward_terms(0, [], cfg, outcome="step_limit").terminal == 0
+    assert reward_terms(0, [], cfg).terminal == 0
+    with pytest.raises(ValueError, match="outcome"):
+        reward_terms(0, [], cfg, outcome="sunk")
+
+
+def test_vectorised_shapes_and_total():
+    cfg = RewardConfig()
+    chi = np.zeros((4, 5))
+    d = np.full((4, 5, 2), 30.0)
+    t = reward_terms(chi, d, cfg)
+    assert t.target_course.shape == (4, 5) and t.obstacle_avoidance.shape == (4, 5)
+    np.testing.assert_allclose(t.total, t.target_course + t.obstacle_avoidance)
+
+
+def test_larger_beta_penalises_from_further_away():
+    near = reward_terms(0, [30.0], RewardConfig(beta=10)).obstacle_avoidance
+    far = reward_terms(0, [30.0], RewardConfig(beta=40)).obstacle_avoidance
+    assert far < near < 0
+
+
+@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf"])
+def test_negative_weight_is_rejected_by_name(field):
+    with pytest.raises(RewardConfigError, match=field):
+        RewardConfig(**{field: -0.1})
+
+
+@pytest.mark.parametrize("beta", [0.0, -3.0])
+def test_beta_must_be_positive(beta):
+    with pytest.raises(RewardConfigError, match="beta"):
+        RewardConfig(beta=beta)
+
+
+def test_nan_weight_rejected():
+    with pytest.raises(RewardConfigError, match="finite"):
+        RewardConfig(gamma_oa=float("nan"))
+
+
+def test_negative_distance_rejected():
+    with pytest.raises(ValueError, match="non-negative"):
+        reward_terms(0, [-1.0], RewardConfig())
+
+
+def test_table1_grid():
+    names = grid_names()
+    assert len(names) == 9 and names[:3] == ["C_1_1", "C_2_1", "C_3_1"]
+    c = RewardConfig.from_name("C_3_2")
+    assert (c.gamma_oa, c.gamma_tc) == (GAMMA_OA_GRID[2], GAMMA_TC_GRID[1]) == (5.0, 0.05)
+    assert (c.delta, c.beta, c.gamma_te, c.gamma_tf) == (5, 25, 20, 20)
+    for bad in ("C_4_1", "X_1_1", "C_1"):
+        with pytest.raises(RewardConfigError):
+            RewardConfig.from_name(bad)
+
+
+def test_paper_table1_matches_the_code():
+    from navlab.papers import table
+
+    t1 = table("maritime_reward_tradeoffs", "table1")
+    for _, row in t1.iterrows():
+        c = RewardConfig.from_name(row["name"])
+        assert (c.gamma_oa, c.gamma_tc, c.beta, c.delta) == (row.gamma_oa, row.gamma_tc, row.beta, row.delta)
