@@ -51,3 +51,8 @@ def test_sweep_subcommand_hands_over_and_rejects_unknown(capsys):
 def test_n_jobs_only_where_supported(capsys):
     assert main(["run", "ch01", "--budget", "smoke", "--n-jobs", "2"]) == 2
     assert "n-jobs" in capsys.readouterr().err
+
+
+def test_course_subcommand_hands_over(tmp_path, capsys):
+    assert main(["course", "check", "a1_tabular_control", "--build", str(tmp_path)]) == 2
+    assert "not built" in capsys.readouterr().err

@@ -4,6 +4,7 @@
     navlab run ch01 --budget quick --seed 0-9 --out results/ch01
     navlab train ch03 --budget quick --seed 0
     navlab sweep ch04 --budget quick --seeds 0-2 --backend ray --address auto
+    navlab course build --out course/_build
 
 Errors (unknown experiment, unknown budget, bad seeds) exit with status 2 and one clear line.
 """
@@ -45,6 +46,10 @@ def _parser() -> argparse.ArgumentParser:
                                     "(see `navlab sweep ch04 --help`).")
     sw.add_argument("experiment", help="an experiment with a sweep module (ch04)")
     sw.add_argument("rest", nargs=argparse.REMAINDER, help="passed on to the sweep")
+    co = sub.add_parser("course", help="build, grade or check the course's assignments (needs navlab[course])",
+                        description="Passed on to `python -m navlab.course`: build [names] [--out DIR], "
+                                    "grade SUBMISSION --assignment NAME, check NAME.")
+    co.add_argument("rest", nargs=argparse.REMAINDER, help="build | grade | check and their options")
     return p
 
 
@@ -58,6 +63,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "sweep":
             return _sweep(args.experiment, args.rest)
+        if args.command == "course":
+            from navlab.course import main as course_main
+
+            return int(course_main(list(args.rest)) or 0)
         exp = get(args.experiment)
         budget = resolve_budget(args.budget)
         seeds = parse_seeds(args.seeds, budget, exp)

@@ -1,6 +1,8 @@
 """Tabular TD control: Q-learning (Algorithm 1, Eq. 6) and SARSA (Algorithm 2, Eq. 8).
 
-Tu & Juang (2023), §3.5–3.7. Both read top to bottom; the only line that differs is the target.
+Tu & Juang (2023), §3.5–3.7. One loop (:func:`train`) runs both; they differ only in their update
+rule (:func:`q_learning_update`, :func:`sarsa_update`: one line, the target) and in whether the next
+action is chosen before the update (SARSA needs it) or after.
 
 * Q-learning is **off-policy**: it acts ε-greedily but its target uses the greedy value of the next
   state, ``max_a Q(s', a)``, so it learns the value of the optimal policy — the shortest path, even
@@ -176,16 +178,61 @@ def _epsilon_greedy(q_row: np.ndarray, epsilon: float, rng: np.random.Generator)
     return int(best[0] if len(best) == 1 else rng.choice(best))
 
 
-def _train(algorithm: str, env, config: TabularConfig, seed: int, track_greedy: bool, progress: bool,
-           callback: Callable[[int, np.ndarray], None] | None) -> TabularResult:
+# --- the update rules: each returns the new Q(s, a) ------------------------------------------
+# Signature shared by all rules (and by the students' rules in course assignment A1):
+#   update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon) -> new Q(s, a)
+UpdateRule = Callable[[np.ndarray, int, int, float, int, "int | None", bool, float, float, float], float]
+
+
+def q_learning_update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon) -> float:
+    """Eq. 6: Q(s,a) <- (1-α) Q(s,a) + α (r + γ max_a' Q(s',a')): the greedy target, off-policy.
+    ``a_next`` is not used (Q-learning's next action is chosen after the update)."""
+    target = r if terminated else r + gamma * q[s_next].max()
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def sarsa_update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon) -> float:
+    """Eq. 8: Q(s,a) <- (1-α) Q(s,a) + α (r + γ Q(s',a')), with a' the ε-greedy action actually
+    taken next: on-policy."""
+    target = r if terminated else r + gamma * q[s_next, a_next]
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def expected_sarsa_update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon) -> float:
+    """Expected SARSA: the target averages Q(s', ·) over the ε-greedy policy
+    (:func:`expected_sarsa_target`); like Q-learning, it needs no ``a_next``."""
+    target = expected_sarsa_target(r, q[s_next], gamma, epsilon, terminated)
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def train(env, update: UpdateRule, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95,
+          epsilon: float = 0.1, seed: int = 0, *, uses_next_action: bool, name: str = "custom",
+          epsilon_decay: float = 1.0, epsilon_min: float = 0.0, track_greedy: bool = True,
+          progress: bool = False, callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
+    """Tabular TD control (Algorithms 1 and 2) with the update rule ``update``.
+
+    Q starts at 0; the behaviour policy is ε-greedy with random tie-breaking; the generator is
+    seeded with ``seed`` and the env's first reset with a number drawn from it. With
+    ``uses_next_action=True`` the next action is chosen *before* the update and passed as
+    ``a_next`` (SARSA, Eq. 8); otherwise it is chosen after the update and ``a_next`` is ``None``
+    (Q-learning, Eq. 6; Expected SARSA).
+
+    Args:
+        env: a Gymnasium env with ``Discrete`` observation and action spaces.
+        update: the rule, see :data:`UpdateRule`; it returns the new ``Q(s, a)``.
+        episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min: see :class:`TabularConfig`.
+        name: recorded as the result's ``algorithm``.
+        track_greedy: record the greedy path length after each episode (needs ``env.move``, as
+            :class:`~navlab.envs.GridWorld` has); used for episodes-to-convergence.
+        progress: show a progress bar. callback: ``callback(episode_index, q)`` after each episode.
+    Raises:
+        TypeError: ``update`` returned something that is not a finite number.
+    """
+    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
     rng = np.random.default_rng(seed)
-    n_states, n_actions = env.observation_space.n, env.action_space.n
-    q = np.zeros((n_states, n_actions))  # Q(s, a) initialised to 0 (Algorithms 1 and 2)
-    alpha, gamma = config.alpha, config.gamma
-    epsilon = config.epsilon
+    q = np.zeros((env.observation_space.n, env.action_space.n))  # Q(s, a) = 0 (Algorithms 1 and 2)
     rows = []
-    bar = tqdm(range(config.episodes), desc=algorithm, disable=not progress, leave=False)
-    for episode in bar:
+    for episode in tqdm(range(config.episodes), desc=name, disable=not progress, leave=False):
         t0 = time.perf_counter()
         s, _ = env.reset(seed=int(rng.integers(2**31)) if episode == 0 else None)
         a = _epsilon_greedy(q[s], epsilon, rng)
@@ -194,22 +241,14 @@ def _train(algorithm: str, env, config: TabularConfig, seed: int, track_greedy: 
             s_next, r, terminated, truncated, _ = env.step(a)
             total += r
             steps += 1
-            if algorithm == "expected_sarsa":
-                # Expected SARSA: the target averages Q(s', ·) over the ε-greedy policy
-                target = expected_sarsa_target(r, q[s_next], gamma, epsilon, terminated)
-                q[s, a] += alpha * (target - q[s, a])
-                a_next = _epsilon_greedy(q[s_next], epsilon, rng)
-            elif algorithm == "q_learning":
-                # Eq. 6: Q(s,a) <- (1-α) Q(s,a) + α (r + γ max_a' Q(s',a'))  — greedy target, off-policy
-                target = r if terminated else r + gamma * q[s_next].max()
-                q[s, a] += alpha * (target - q[s, a])
+            a_next = _epsilon_greedy(q[s_next], epsilon, rng) if uses_next_action else None
+            value = update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
+            if not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
+                raise TypeError(f"{getattr(update, '__name__', 'update')} must return the new Q(s, a) "
+                                f"as a finite number, got {value!r}")
+            q[s, a] = value
+            if not uses_next_action:
                 a_next = _epsilon_greedy(q[s_next], epsilon, rng)  # behaviour: ε-greedy
-            else:
-                # Eq. 8: choose a' ε-greedily first, then
-                # Q(s,a) <- (1-α) Q(s,a) + α (r + γ Q(s',a'))  — the action actually taken, on-policy
-                a_next = _epsilon_greedy(q[s_next], epsilon, rng)
-                target = r if terminated else r + gamma * q[s_next, a_next]
-                q[s, a] += alpha * (target - q[s, a])
             s, a = s_next, a_next
             done = terminated or truncated
         row = {"episode": episode + 1, "return": total, "steps": steps,
@@ -220,7 +259,7 @@ def _train(algorithm: str, env, config: TabularConfig, seed: int, track_greedy: 
         if callback is not None:
             callback(episode, q)
         epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
-    return TabularResult(algorithm, q, pd.DataFrame(rows), config, seed)
+    return TabularResult(name, q, pd.DataFrame(rows), config, seed)
 
 
 def q_learning(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
@@ -240,8 +279,9 @@ def q_learning(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95
     Returns:
         A :class:`TabularResult`.
     """
-    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
-    return _train("q_learning", env, config, seed, track_greedy, progress, callback)
+    return train(env, q_learning_update, episodes, alpha, gamma, epsilon, seed, uses_next_action=False,
+                 name="q_learning", epsilon_decay=epsilon_decay, epsilon_min=epsilon_min,
+                 track_greedy=track_greedy, progress=progress, callback=callback)
 
 
 def sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
@@ -249,8 +289,9 @@ def sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, eps
           track_greedy: bool = True, progress: bool = False,
           callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
     """SARSA (Tu & Juang 2023, Algorithm 2, Eq. 8). Arguments as :func:`q_learning`."""
-    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
-    return _train("sarsa", env, config, seed, track_greedy, progress, callback)
+    return train(env, sarsa_update, episodes, alpha, gamma, epsilon, seed, uses_next_action=True,
+                 name="sarsa", epsilon_decay=epsilon_decay, epsilon_min=epsilon_min,
+                 track_greedy=track_greedy, progress=progress, callback=callback)
 
 
 def expected_sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,
@@ -258,8 +299,9 @@ def expected_sarsa(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 
                    track_greedy: bool = True, progress: bool = False,
                    callback: Callable[[int, np.ndarray], None] | None = None) -> TabularResult:
     """Expected SARSA (not in the paper; see :func:`expected_sarsa_target`). Arguments as :func:`q_learning`."""
-    config = TabularConfig(episodes, alpha, gamma, epsilon, epsilon_decay, epsilon_min)
-    return _train("expected_sarsa", env, config, seed, track_greedy, progress, callback)
+    return train(env, expected_sarsa_update, episodes, alpha, gamma, epsilon, seed, uses_next_action=False,
+                 name="expected_sarsa", epsilon_decay=epsilon_decay, epsilon_min=epsilon_min,
+                 track_greedy=track_greedy, progress=progress, callback=callback)
 
 
 # the two algorithms the chapter compares (Expected SARSA is the exercise's extension)

@@ -1,0 +1,308 @@
+"""The course: every assignment builds, its solution gets full marks, its student copy runs and
+scores without crashing, and no hidden test or solution leaks into the student copy (issue 5's CI
+steps 1-5). Plus unit tests of navlab.course's helpers.
+
+The end-to-end test builds into a temporary folder (not course/_build) and runs at the budget of
+the environment (``make test`` sets smoke).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from functools import partial
+
+import nbformat
+import numpy as np
+import pytest
+
+from navlab import course
+from navlab.agents.tabular import expected_sarsa, expected_sarsa_target, q_learning, sarsa
+from navlab.envs import GridWorld
+
+# otter-grader comes with the `course` extra, which `make test` installs; without it the end-to-end
+# tests fail with navlab.course's message saying so (deliberately not skipped: CI must grade).
+
+ASSIGNMENTS = ["a1_tabular_control", "a2_reward_design"]
+
+# nbclient's traitlets, not ours
+pytestmark = pytest.mark.filterwarnings("ignore:Traits should be given as instances:DeprecationWarning")
+
+
+def _sarsa(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+    target = r if terminated else r + gamma * q[s_next, a_next]
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def _q_learning(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+    target = r if terminated else r + gamma * q[s_next].max()
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def _expected_sarsa(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+    return q[s, a] + alpha * (expected_sarsa_target(r, q[s_next], gamma, epsilon, terminated) - q[s, a])
+
+
+def _expected_sarsa_own(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+    target = r if terminated else r + gamma * (epsilon * q[s_next].mean() + (1 - epsilon) * q[s_next].max())
+    return q[s, a] + alpha * (target - q[s, a])
+
+
+def _unfinished(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+    ...
+
+
+# ------------------------------------------------------------------------------ the assignments
+def test_every_assignment_has_a_master():
+    assert course.list_assignments() == ASSIGNMENTS
+    for name in ASSIGNMENTS:
+        nb = nbformat.read(course.master_notebook(name), as_version=4)
+        assert nb.cells[0].cell_type == "raw" and "ASSIGNMENT CONFIG" in nb.cells[0].source
+        # committed without outputs, like every notebook of the kit
+        for cell in nb.cells:
+            if cell.cell_type == "code":
+                assert cell.outputs == [] and cell.execution_count is None, f"{name} has outputs"
+        tagged = [c for c in nb.cells if "parameters" in c.get("metadata", {}).get("tags", [])]
+        assert len(tagged) == 1 and "NAVLAB_BUDGET" in tagged[0].source
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ASSIGNMENTS)
+def test_assignment_builds_grades_and_hides_its_answers(name, tmp_path):
+    """CI steps 1-5 for one assignment, in order; the wall time of each is printed."""
+    from nbclient import NotebookClient
+
+    times = {}
+    # 1. build (otter assign; the build itself refuses a leaky student copy)
+    built = course.build_assignment(name, tmp_path / "build")
+    times["build"] = built.seconds
+    assert built.student.is_file() and built.solution.is_file() and built.autograder.is_file()
+
+    # 2. the solution gets full marks from the autograder (otter run, offline)
+    solution = course.grade(built.solution, built.autograder)
+    times["grade solution"] = solution.seconds
+    assert solution.max_score > 0
+    assert solution.full_marks, (
+        f"the solution of {name} no longer gets full marks ({solution.summary()}); an API of the kit "
+        f"that the assignment uses may have changed:\n{json.dumps(solution.failures, indent=1)}"
+    )
+
+    # 3. the student copy runs top to bottom without error (what a student gets first)
+    work = tmp_path / "student_run"
+    shutil.copytree(built.student.parent, work)
+    nb = nbformat.read(work / built.student.name, as_version=4)
+    t0 = time.perf_counter()
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(work)}}).execute()
+    times["run student copy"] = time.perf_counter() - t0
+    # ... also where only the kit is installed (a student's `make lab`: no otter-grader)
+    nb = nbformat.read(work / built.student.name, as_version=4)
+    nb.cells.insert(0, nbformat.v4.new_code_cell("import sys\nsys.modules['otter'] = None  # as if not installed"))
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(work)}}).execute()
+    checks = [o.get("text", "") for c in nb.cells if "grader.check(" in c.source for o in c.get("outputs", [])]
+    assert checks and all("public tests skipped" in t for t in checks)
+
+    # 4. the student copy goes through the autograder and scores, below full marks
+    student = course.grade(built.student, built.autograder)
+    times["grade student copy"] = student.seconds
+    assert set(student.questions) == set(solution.questions)
+    assert student.max_score == solution.max_score
+    assert 0 <= student.score < student.max_score
+
+    # 5. no hidden test, no solution in the student copy (cells, otter metadata, other files)
+    assert course.check_student_copy(built) == []
+    meta_tests = nbformat.read(built.student, as_version=4).metadata["otter"]["tests"]
+    assert "hidden=True" not in "".join(meta_tests.values())
+    print(f"\n{name}: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items()))
+
+
+# ------------------------------------------------------------------------------ leak check
+def test_leak_check_finds_planted_hidden_test_and_solution(tmp_path):
+    name = "a1_tabular_control"
+    master = course.master_notebook(name)
+    solution, hidden, public = course.master_secrets(master)
+    assert "assert q3_answer == \"b\"" in hidden
+    assert "target = r if terminated else r + gamma * q[s_next, a_next]" in solution
+    assert 'q3_answer = "b"' in solution  # `x = value  # SOLUTION`, without its comment
+    assert '"b"' not in solution  # lines under 8 characters are never secrets on their own
+    assert not (solution | hidden) & public
+
+    # a student copy with none of them is clean ...
+    clean = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("import numpy as np")])
+    clean_path = tmp_path / "clean.ipynb"
+    nbformat.write(clean, clean_path)
+    assert course.check_student_copy((master, clean_path)) == []
+    # ... and one with a hidden test pasted in, or a solution line, is not
+    for planted in ("def test_q3_answer(q3_answer):\n    assert q3_answer == \"b\"",
+                    "x = 1\n    target = r if terminated else r + gamma * q[s_next, a_next]"):
+        leaky = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(planted)])
+        path = tmp_path / "leaky.ipynb"
+        nbformat.write(leaky, path)
+        problems = course.check_student_copy((master, path))
+        assert problems, planted
+    # hidden tests hidden in otter's metadata are found too
+    meta = nbformat.v4.new_notebook(cells=[])
+    meta.metadata["otter"] = {"tests": {"q3": "def test_q3_answer(q3_answer):\n    assert q3_answer == \"b\"\n"}}
+    path = tmp_path / "meta.ipynb"
+    nbformat.write(meta, path)
+    assert any("hidden test" in p for p in course.check_student_copy((master, path)))
+
+
+def test_unknown_assignment_names_the_known_ones():
+    with pytest.raises(course.CourseError, match="known assignments: a1_tabular_control"):
+        course.master_notebook("a9_nothing")
+    with pytest.raises(course.CourseError, match="not built"):
+        course.locate_build("a1_tabular_control", "/nonexistent/build")
+
+
+def test_grade_rejects_missing_files(tmp_path):
+    with pytest.raises(course.CourseError, match="submission not found"):
+        course.grade(tmp_path / "none.ipynb", tmp_path / "none.zip")
+
+
+def test_parse_results_reads_otter_results_json():
+    results = {"tests": [
+        {"name": "Public Tests", "visibility": "visible", "output": "", "status": "passed"},
+        {"name": "q1", "score": 4.0, "max_score": 4.0, "output": "q1 results: All test cases passed!"},
+        {"name": "q2", "score": 1.0, "max_score": 4.0, "output": "q2 - 1 result: failed"},
+    ]}
+    report = course.parse_results(results)
+    assert (report.score, report.max_score) == (5.0, 8.0)
+    assert report.questions == {"q1": (4.0, 4.0), "q2": (1.0, 4.0)}
+    assert list(report.failures) == ["q2"] and not report.full_marks
+
+
+# ------------------------------------------------------------------------------ A1 helpers
+@pytest.mark.parametrize("text", ["....\n.#..\nSCCG", "S...#\n.C...\n...CG"])
+@pytest.mark.parametrize("alpha,gamma,epsilon,seed", [(0.5, 0.95, 0.1, 0), (0.2, 1.0, 0.3, 7)])
+def test_train_with_update_is_the_kits_loop(text, alpha, gamma, epsilon, seed):
+    """With the SARSA / Q-learning / Expected SARSA updates the course loop reproduces the kit's agents;
+    if chapter 01 changes its loop, this (and A1's hidden tests) fail and say so."""
+    def env():
+        return GridWorld.from_text(text, max_steps=60)
+    got = course.train_with_update(env(), _sarsa, 50, alpha, gamma, epsilon, seed)
+    np.testing.assert_array_equal(got.q, sarsa(env(), 50, alpha, gamma, epsilon, seed).q)
+    got = course.train_with_update(env(), _q_learning, 50, alpha, gamma, epsilon, seed, uses_next_action=False)
+    np.testing.assert_array_equal(got.q, q_learning(env(), 50, alpha, gamma, epsilon, seed).q)
+    assert list(got.history["episode"]) == list(range(1, 51))
+    got = course.train_with_update(env(), _expected_sarsa, 50, alpha, gamma, epsilon, seed, uses_next_action=False)
+    np.testing.assert_allclose(got.q, expected_sarsa(env(), 50, alpha, gamma, epsilon, seed).q, atol=1e-12)
+
+
+def test_unfinished_update_is_detected_and_rejected():
+    assert course.is_implemented(_sarsa)
+    assert not course.is_implemented(_unfinished)
+    assert not course.is_implemented(lambda *args: float("nan"))
+    with pytest.raises(TypeError, match="must return the new Q"):
+        course.train_with_update(GridWorld.from_text("S.G"), _unfinished, 2)
+
+
+def test_cliff_side_cells_and_comparison_table():
+    env = GridWorld.from_text(".....\n.....\nSCCCG")
+    along = [(2, 0), (1, 0), (1, 1), (1, 2), (1, 3), (1, 4), (2, 4)]
+    away = [(2, 0), (1, 0), (0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 4), (2, 4)]
+    assert course.cliff_side_cells(env, along) == 3  # (1,1), (1,2), (1,3) lie above a C; (1,0), (1,4) do not
+    assert course.cliff_side_cells(env, away) == 0
+    table, runs = course.compare_on_map(env, {"q_learning": partial(q_learning, env, 80, 0.5, 0.95, 0.1),
+                                              "sarsa": partial(sarsa, env, 80, 0.5, 0.95, 0.1)}, [0, 1])
+    assert list(table["algorithm"]) == ["q_learning", "sarsa"]
+    assert (table["seeds"] == 2).all() and len(runs["sarsa"]) == 2
+    assert table["reaches_goal"].between(0, 1).all()
+
+
+def test_student_copy_runs_without_otter(monkeypatch, capsys):
+    """Students install the kit without the course extra: the grader stands in and says so."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "otter", None)  # `import otter` now raises ImportError
+    grader = course.notebook_grader("a1_tabular_control.ipynb")
+    assert grader.check("q1_sarsa") is None
+    assert "public tests skipped" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------------ the hidden tests can fail
+def _outcomes(name, question, namespace):
+    """Pass (True) / fail (False) of each hidden test of ``question`` on ``namespace``."""
+    results = []
+    for hidden, source in course.master_tests(course.master_notebook(name))[question]:
+        if not hidden:
+            continue
+        try:
+            course.run_master_test(source, namespace)
+            results.append(True)
+        except Exception:
+            results.append(False)
+    return results
+
+
+def test_a1_hidden_tests_pass_the_reference_and_catch_wrong_updates():
+    def sarsa_with_max(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon=None):
+        return _q_learning(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
+
+    def sarsa_ignoring_terminal(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon=None):
+        return q[s, a] + alpha * (r + gamma * q[s_next, a_next] - q[s, a])
+
+    def expected_all_on_greedy(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+        return _q_learning(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
+
+    def expected_uniform_only(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon):
+        target = r if terminated else r + gamma * epsilon * q[s_next].mean()
+        return q[s, a] + alpha * (target - q[s, a])
+
+    assert all(_outcomes("a1_tabular_control", "q1_sarsa", {"sarsa_update": _sarsa}))
+    assert all(_outcomes("a1_tabular_control", "q2_expected_sarsa", {"expected_sarsa_update": _expected_sarsa_own}))
+    for wrong in (sarsa_with_max, sarsa_ignoring_terminal, _unfinished):
+        assert not all(_outcomes("a1_tabular_control", "q1_sarsa", {"sarsa_update": wrong})), wrong.__name__
+    for wrong in (expected_all_on_greedy, expected_uniform_only, _expected_sarsa, _unfinished):
+        # _expected_sarsa is right but calls the kit's expected_sarsa_target: not the student's own
+        assert not all(_outcomes("a1_tabular_control", "q2_expected_sarsa", {"expected_sarsa_update": wrong})), wrong.__name__
+    assert _outcomes("a1_tabular_control", "q3_why_safe", {"q3_answer": "b"}) == [True]
+    assert _outcomes("a1_tabular_control", "q3_why_safe", {"q3_answer": "a"}) == [False]
+    assert _outcomes("a1_tabular_control", "q4_epsilon_to_zero", {"q4_answer": "a"}) == [False]
+
+
+def test_a2_hidden_tests_pass_the_reference_and_catch_wrong_terms():
+    from navlab.envs.usv import reward_terms
+
+    def tc(chi_t, config):
+        return config.gamma_tc * np.exp(config.delta * ((np.cos(np.asarray(chi_t, float)) + 1) / 2 - 1))
+
+    def oa(d, config):
+        return -config.gamma_oa * np.sum(np.exp(-((np.asarray(d, float) / config.beta) ** 4)), axis=-1)
+
+    def oa_max_only(d, config):  # forgets the sum over obstacles
+        d = np.asarray(d, float)
+        return -config.gamma_oa * np.exp(-((d.min(axis=-1, initial=np.inf) / config.beta) ** 4))
+
+    def tc_degrees(chi_t, config):  # treats radians as degrees
+        return tc(np.radians(chi_t), config)
+
+    def tc_kit(chi_t, config):  # right, but only calls reward_terms
+        return reward_terms(chi_t, np.full(np.shape(chi_t) + (0,), np.inf), config).target_course
+
+    ok = {"target_course_reward": tc, "obstacle_avoidance_reward": oa}
+    assert all(_outcomes("a2_reward_design", "q1_reward_terms", ok))
+    for wrong in ({"obstacle_avoidance_reward": oa_max_only}, {"target_course_reward": tc_degrees},
+                  {"target_course_reward": tc_kit}):
+        assert not all(_outcomes("a2_reward_design", "q1_reward_terms", {**ok, **wrong})), wrong
+
+    def margin(chi_t, d, config):
+        d = np.asarray(d, float)
+        shape = np.broadcast(np.asarray(chi_t, float), np.zeros(d.shape[:-1])).shape
+        nearest = d.min(axis=-1, initial=np.inf)
+        return -np.clip(1 - nearest / 15, 0, 1) ** 2 * np.ones(shape)
+
+    def rewards_closeness(chi_t, d, config):
+        return -margin(chi_t, d, config)
+
+    def kit_copy(chi_t, d, config):
+        return 0.5 * reward_terms(chi_t, d, config).obstacle_avoidance / max(config.gamma_oa, 1e-9) / 3
+
+    def unbounded(chi_t, d, config):
+        return 10 * margin(chi_t, d, config)
+
+    assert all(_outcomes("a2_reward_design", "q3_my_term", {"my_term": margin}))
+    for wrong in (rewards_closeness, kit_copy, unbounded):
+        assert not all(_outcomes("a2_reward_design", "q3_my_term", {"my_term": wrong})), wrong.__name__
