@@ -332,6 +332,53 @@ def _norm(line: str) -> str:
     return " ".join(line.split())
 
 
+@dataclass(frozen=True)
+class MasterCell:
+    """A non-delimiter cell of an otter master notebook, with the blocks it sits in."""
+
+    cell: Any
+    lines: list[str]
+    question: str | None  # the enclosing ``BEGIN QUESTION`` block's name
+    in_solution: bool  # inside a raw ``# BEGIN SOLUTION`` … ``# END SOLUTION`` block
+    in_tests: bool  # inside a raw ``# BEGIN TESTS`` … ``# END TESTS`` block
+
+    @property
+    def is_hidden_test(self) -> bool:
+        """otter's rule: a test is hidden when its first line is a comment saying "hidden"."""
+        first = self.lines[0] if self.lines else ""
+        return self.in_tests and first.lstrip().startswith("#") and bool(re.search(r"\bhidden\b", first, re.I))
+
+
+def _walk_master(master: str | Path):
+    """Yield a :class:`MasterCell` for every non-empty content cell of an otter master notebook,
+    tracking its raw-cell delimiters (``BEGIN/END QUESTION``, ``SOLUTION`` and ``TESTS``)."""
+    import nbformat
+    import yaml
+
+    nb = nbformat.read(str(master), as_version=4)
+    question, in_solution, in_tests = None, False, False
+    for cell in nb.cells:
+        src = _source(cell)
+        head = src.strip().splitlines()[0].strip().upper() if src.strip() else ""
+        if cell.cell_type == "raw":
+            if re.match(r"#\s*BEGIN\s+QUESTION", head):
+                question = yaml.safe_load("\n".join(src.strip().splitlines()[1:]))["name"]
+            elif re.match(r"#\s*END\s+QUESTION", head):
+                question = None
+            elif re.match(r"#\s*BEGIN\s+SOLUTION", head):
+                in_solution = True
+            elif re.match(r"#\s*END\s+SOLUTION", head):
+                in_solution = False
+            elif re.match(r"#\s*BEGIN\s+TESTS", head):
+                in_tests = True
+            elif re.match(r"#\s*END\s+TESTS", head):
+                in_tests = False
+            continue
+        lines = src.splitlines()
+        if lines:
+            yield MasterCell(cell, lines, question, in_solution, in_tests)
+
+
 def master_secrets(master: str | Path) -> tuple[set[str], set[str], set[str]]:
     """Split a master notebook's lines into ``(solution, hidden_test, public)`` sets.
 
@@ -345,34 +392,14 @@ def master_secrets(master: str | Path) -> tuple[set[str], set[str], set[str]]:
     has at least 8 characters. :func:`check_student_copy` looks for each secret line as a whole
     line of the student copy.
     """
-    import nbformat
-
-    nb = nbformat.read(str(master), as_version=4)
     solution, hidden, public = set(), set(), set()
-    in_solution_block = in_tests_block = False
-    for cell in nb.cells:
-        src = _source(cell)
-        head = src.strip().splitlines()[0].strip().upper() if src.strip() else ""
-        if cell.cell_type == "raw":
-            if re.match(r"#\s*BEGIN\s+SOLUTION", head):
-                in_solution_block = True
-            elif re.match(r"#\s*END\s+SOLUTION", head):
-                in_solution_block = False
-            elif re.match(r"#\s*BEGIN\s+TESTS", head):
-                in_tests_block = True
-            elif re.match(r"#\s*END\s+TESTS", head):
-                in_tests_block = False
-            continue
-        lines = src.splitlines()
-        if not lines:
-            continue
-        if in_tests_block and cell.cell_type == "code":
-            # otter's rule: a test is hidden when its first line is a comment saying "hidden"
-            is_hidden = lines[0].lstrip().startswith("#") and re.search(r"\bhidden\b", lines[0], re.I)
-            target = hidden if is_hidden else public
+    for mc in _walk_master(master):
+        cell, lines = mc.cell, mc.lines
+        if mc.in_tests and cell.cell_type == "code":
+            target = hidden if mc.is_hidden_test else public
             target.update(_norm(x) for x in lines[1 if target is hidden else 0:])
             continue
-        if in_solution_block and cell.cell_type == "markdown":
+        if mc.in_solution and cell.cell_type == "markdown":
             solution.update(_norm(x) for x in lines)
             continue
         inside = False
@@ -404,29 +431,12 @@ def master_tests(master: str | Path) -> dict[str, list[tuple[bool, str]]]:
     names from the notebook), without its ``# HIDDEN`` line. Tests use this to check that the
     hidden tests fail on wrong answers.
     """
-    import nbformat
-    import yaml
-
-    nb = nbformat.read(str(master), as_version=4)
     tests: dict[str, list[tuple[bool, str]]] = {}
-    question, in_tests = None, False
-    for cell in nb.cells:
-        src = _source(cell)
-        head = src.strip().splitlines()[0].strip().upper() if src.strip() else ""
-        if cell.cell_type == "raw":
-            if re.match(r"#\s*BEGIN\s+QUESTION", head):
-                question = yaml.safe_load("\n".join(src.strip().splitlines()[1:]))["name"]
-            elif re.match(r"#\s*END\s+QUESTION", head):
-                question = None
-            elif re.match(r"#\s*BEGIN\s+TESTS", head):
-                in_tests = True
-            elif re.match(r"#\s*END\s+TESTS", head):
-                in_tests = False
-            continue
-        if in_tests and question and cell.cell_type == "code":
-            lines = src.strip().splitlines()
-            hidden = bool(re.search(r"\bhidden\b", lines[0], re.I)) and lines[0].lstrip().startswith("#")
-            tests.setdefault(question, []).append((hidden, "\n".join(lines[1:] if hidden else lines)))
+    for mc in _walk_master(master):
+        if mc.in_tests and mc.question and mc.cell.cell_type == "code":
+            lines = "\n".join(mc.lines).strip().splitlines()
+            hidden = mc.is_hidden_test
+            tests.setdefault(mc.question, []).append((hidden, "\n".join(lines[1:] if hidden else lines)))
     return tests
 
 
