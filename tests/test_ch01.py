@@ -16,7 +16,18 @@ def test_same_seed_same_tables():
     assert set(c.tables["summary"]["seed"]) == {2}
     t2 = a.tables["table2_environment_1"]
     assert "path_length (paper: Table 2)" in t2 and "exploration_time_min (paper: Table 2)" in t2
-    assert set(a.tables["verdicts"]["holds"]) <= {"yes", "no", "undetermined"}
+    verdicts = a.tables["verdicts"]
+    assert set(verdicts["holds"]) <= {"yes", "no", "undetermined"}
+    edge = verdicts[verdicts["claim"].str.contains("cliff edge")]
+    assert list(edge["map"]) == ["cliff_world"]  # only the cliff world has a cliff
+
+
+def test_cliff_side_cells_counts_cells_beside_the_cliff():
+    from navlab.envs import GridWorld
+
+    env = GridWorld.from_text("....\n....\nSCCG\n")
+    assert ch01.cliff_side_cells(env, [(2, 0), (1, 0), (1, 1), (1, 2), (1, 3), (2, 3)]) == 2
+    assert ch01.cliff_side_cells(env, [(2, 0), (1, 0), (0, 0), (0, 1), (0, 2), (0, 3), (1, 3), (2, 3)]) == 0
 
 
 def test_registered_and_seeds_per_budget():

@@ -44,6 +44,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from navlab.experiments.ch01 import cliff_side_cells  # noqa: F401  (re-exported for A1)
 from navlab.paths import REPO_ROOT
 
 COURSE_DIR = REPO_ROOT / "course"
@@ -541,24 +542,6 @@ def train_with_update(env, update: UpdateFn, episodes: int = 500, alpha: float =
 
     return train(env, update, episodes, alpha, gamma, epsilon, seed, uses_next_action=uses_next_action,
                  name=name, progress=progress)
-
-
-def cliff_side_cells(env, path: Sequence[tuple[int, int]]) -> int:
-    """How many cells of ``path`` (after the start) are free cells next to a cliff cell.
-
-    The safe-path effect in numbers: Q-learning's greedy path on the cliff world runs along the
-    cliff (many such cells), SARSA's keeps a row away (few or none).
-    """
-    count = 0
-    for (r, c) in path[1:]:
-        if env.kind((r, c)) not in ".":
-            continue
-        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-            rr, cc = r + dr, c + dc
-            if 0 <= rr < env.n_rows and 0 <= cc < env.n_cols and env.kind((rr, cc)) == "C":
-                count += 1
-                break
-    return count
 
 
 def compare_on_map(env, algorithms: Mapping[str, Callable[[int], Any]], seeds: Sequence[int]

@@ -12,6 +12,7 @@ Measured per map, algorithm and seed:
 ``path_length``            steps of the greedy path after training (NaN if it misses the goal);
 ``reached_goal``           whether it reaches the goal;
 ``bfs_length``             the shortest path (BFS), and ``excess_steps`` = path_length − bfs_length;
+``cliff_side_cells``       cells of the greedy path right beside a cliff (cliff world only);
 ``episodes_to_convergence`` the first episode after which the greedy path reaches the goal with its
                            final length in every later episode (see
                            :func:`navlab.agents.tabular.episodes_to_convergence`);
@@ -74,10 +75,11 @@ class MapSetup:
 # The chapter's own parameters. The paper gives no α, γ or ε for §5.1; these are ours, chosen once
 # so that training converges within the quick budget, and never tuned toward the paper's numbers.
 # Cliff world: Sutton & Barto's classic set-up (constant ε = 0.1, undiscounted), with α = 0.1
-# so that SARSA's noisy on-policy targets settle.
+# so that SARSA's noisy on-policy targets settle; even so, after 1 000 episodes SARSA's greedy path
+# kept fully off the edge in only 4 of 10 seeds, after 3 000 in 7 of 10 (quick uses 3 000).
 # Environments 1–2: a larger world needs more exploration early and less late: ε decays.
 SETUPS: dict[str, MapSetup] = {
-    "cliff_world": MapSetup("cliff_world", PerBudget(smoke=500, quick=1000, full=5000),
+    "cliff_world": MapSetup("cliff_world", PerBudget(smoke=500, quick=3000, full=10000),
                             alpha=0.1, gamma=1.0, epsilon=0.1),
     "environment_1": MapSetup("environment_1", PerBudget(smoke=800, quick=1500, full=5000),
                               alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
@@ -108,11 +110,30 @@ def summarise(env: GridWorld, result: TabularResult) -> dict:
     return {
         "map": env.name, "algorithm": result.algorithm, "seed": result.seed,
         "path_length": length, "reached_goal": reached, "bfs_length": bfs_len,
+        "cliff_side_cells": cliff_side_cells(env, path) if "C" in env._kind else np.nan,
         "excess_steps": length - bfs_len,
         "episodes_to_convergence": result.episodes_to_convergence(),
         "train_time_s": result.wall_time,
         "final_return": float(result.history["return"].tail(max(1, len(result.history) // 10)).mean()),
     }
+
+
+def cliff_side_cells(env: GridWorld, path: Sequence[tuple[int, int]]) -> int:
+    """How many cells of ``path`` (after the start) are free cells next to a cliff cell.
+
+    The safe-path effect in one number: Q-learning's greedy path on the cliff world runs along the
+    cliff (many such cells), SARSA's keeps a row away (few or none).
+    """
+    count = 0
+    for r, c in path[1:]:
+        if env.kind((r, c)) != ".":
+            continue
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < env.n_rows and 0 <= cc < env.n_cols and env.kind((rr, cc)) == "C":
+                count += 1
+                break
+    return count
 
 
 def cliff_rows_used(path: Sequence[tuple[int, int]], env: GridWorld) -> set[int]:
@@ -145,6 +166,13 @@ def verdicts(summary: pd.DataFrame) -> pd.DataFrame:
         q_len, s_len = ql["path_length"].mean(), sa["path_length"].mean()
         q_conv, s_conv = ql["episodes_to_convergence"].mean(), sa["episodes_to_convergence"].mean()
         q_t, s_t = ql["train_time_s"].mean(), sa["train_time_s"].mean()
+        if g["cliff_side_cells"].notna().any():
+            q_side, s_side = ql["cliff_side_cells"], sa["cliff_side_cells"]
+            rows.append({
+                "map": m, "claim": "SARSA's greedy path keeps off the cliff edge, Q-learning's runs along it (Figs. 16-17)",
+                "holds": _holds(s_side.mean(), q_side.mean()),
+                "evidence": f"cells beside the cliff: SARSA mean {s_side.mean():.1f} (0 in {int((s_side == 0).sum())} "
+                            f"of {len(s_side)} seeds), Q-learning mean {q_side.mean():.1f}"})
         rows += [
             {"map": m, "claim": "Q-learning's greedy path is shorter than SARSA's",
              "holds": _holds(q_len, s_len),
