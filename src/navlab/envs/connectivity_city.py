@@ -314,14 +314,12 @@ class ConnectivityCity(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
+        from navlab.plotting import figure_to_rgb
         from navlab.plotting.ch03 import draw_scene
 
         fig = Figure(figsize=(5, 5), dpi=80)
-        canvas = FigureCanvasAgg(fig)
         ax = fig.add_subplot(1, 1, 1)
         draw_scene(ax, self.scene, heat=self.heat(), paths={"UAV": np.asarray(self.path)}, colorbar=False)
-        canvas.draw()
-        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        return figure_to_rgb(fig)

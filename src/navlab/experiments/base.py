@@ -118,16 +118,25 @@ def parse_seeds(text: str | Sequence[int] | None, budget: str, exp: Experiment) 
         return list(exp.default_seeds(budget))
     if not isinstance(text, str):
         return [int(s) for s in text]
+    return parse_seed_list(text)
+
+
+def parse_seed_list(text: str) -> list[int]:
+    """Seeds from ``"0"``, ``"0,1,2"`` or ``"0-9"`` (ranges inclusive); a ValueError names bad input."""
+    message = f"seeds must be non-negative integers like '0,1,2' or '0-9', got {text!r}"
     seeds: list[int] = []
     for part in text.split(","):
         part = part.strip()
         if not part:
             continue
-        if "-" in part:
-            lo, hi = part.split("-", 1)
-            seeds += list(range(int(lo), int(hi) + 1))
-        else:
-            seeds.append(int(part))
+        try:
+            if "-" in part:
+                lo, hi = part.split("-", 1)
+                seeds += list(range(int(lo), int(hi) + 1))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise ValueError(message) from None
     if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be non-negative integers like '0,1,2' or '0-9', got {text!r}")
+        raise ValueError(message)
     return seeds

@@ -159,6 +159,7 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | Path, backend: str = "job
 
 def main(argv: Sequence[str] | None = None) -> int:
     from navlab.budget import BudgetError, resolve_budget
+    from navlab.experiments.base import parse_seed_list
 
     p = argparse.ArgumentParser(prog="python -m navlab.experiments.ch04_sweep", description=__doc__.split("\n\n")[0])
     p.add_argument("--budget", default=None, help="smoke | quick | full (default: $NAVLAB_BUDGET or quick)")
@@ -173,13 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         budget = resolve_budget(args.budget)
-        seeds: list[int] = []
-        for part in args.seeds.split(","):
-            if "-" in part:
-                lo, hi = part.split("-", 1)
-                seeds += list(range(int(lo), int(hi) + 1))
-            elif part.strip():
-                seeds.append(int(part))
+        seeds = parse_seed_list(args.seeds)
         agents = args.agents.split(",") if args.agents else None
         specs = grid_specs(budget, seeds, scenarios=args.scenarios.split(","), agents=agents)
     except (BudgetError, ValueError) as err:

@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
+from navlab.plotting import figure_to_rgb  # noqa: F401  (re-exported: GridWorld.render uses it)
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -21,14 +23,6 @@ _KIND_CODE = {".": 0, "#": 1, "C": 2, "S": 3, "G": 4}
 _KIND_CMAP = ListedColormap(["#f7f7f7", "#6b6b6b", "#1c1c1c", "#9ecae1", "#a1d99b"])
 _ARROWS = {0: (0, -0.32), 1: (0, 0.32), 2: (-0.32, 0), 3: (0.32, 0)}  # (dx, dy) in plot coords
 ALGO_COLORS = {"q_learning": "#d62728", "sarsa": "#1f77b4", "bfs": "#2ca02c"}
-
-
-def figure_to_rgb(fig) -> np.ndarray:
-    """Render a figure to an ``(H, W, 3)`` uint8 array and close it."""
-    fig.canvas.draw()
-    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    plt.close(fig)
-    return rgb
 
 
 def plot_grid(

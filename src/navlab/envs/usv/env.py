@@ -360,20 +360,18 @@ class USVEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
+        from navlab.plotting import figure_to_rgb
         from navlab.plotting.ch04 import draw_episode  # local import: only rendering needs matplotlib
 
         fig = Figure(figsize=(5, 5), dpi=80)
-        FigureCanvasAgg(fig)
         ax = fig.add_subplot(111)
         draw_episode(ax, self.episode_record(), show_colorbar=True)
         last = self.rewards[-1] if self.rewards else 0.0
         ax.set_title(f"{self.cfg.name}  t = {self.steps} s  reward {last:+.3f}  return {sum(self.rewards):+.2f}", fontsize=9)
         fig.tight_layout()
-        fig.canvas.draw()
-        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        return figure_to_rgb(fig)
 
     def episode_record(self) -> dict:
         """The episode so far: paths, per-step rewards, obstacles (plain arrays, for plotting)."""
