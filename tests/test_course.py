@@ -101,8 +101,11 @@ def test_assignment_builds_grades_and_hides_its_answers(name, tmp_path):
     nb.cells.insert(0, nbformat.v4.new_code_cell("import sys\nsys.modules['otter'] = None  # as if not installed"))
     NotebookClient(nb, timeout=300, kernel_name="python3",
                    resources={"metadata": {"path": str(work)}}).execute()
-    checks = [o.get("text", "") for c in nb.cells if "grader.check(" in c.source for o in c.get("outputs", [])]
-    assert checks and all("public tests skipped" in t for t in checks)
+    # A cell's stream output can arrive in several chunks (the kernel flushes when it likes), so the text of
+    # each check cell is joined before it is read.
+    checks = ["".join(o.get("text", "") for o in c.get("outputs", []) if o.get("output_type") == "stream")
+              for c in nb.cells if c.cell_type == "code" and "grader.check(" in c.source]
+    assert checks and all("public tests skipped" in t for t in checks), checks
 
     # 4. the student copy goes through the autograder and scores, below full marks
     student = course.grade(built.student, built.autograder)
