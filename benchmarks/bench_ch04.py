@@ -44,9 +44,9 @@ def allocator_call_time(calls: int) -> float:
 
 
 def ppo_rate(env: gym.Env, steps: int) -> float:
-    from navlab.experiments.ch04 import _ppo
+    from navlab.experiments.ch04 import build_ppo
 
-    model = _ppo(env, seed=0)
+    model = build_ppo(env, seed=0)
     t0 = time.perf_counter()
     model.learn(steps)
     return steps / (time.perf_counter() - t0)

@@ -23,3 +23,9 @@ import pytest  # noqa: E402
 def _close_figures():
     yield
     plt.close("all")
+
+
+@pytest.fixture(autouse=True)
+def _isolated_user_agents(tmp_path_factory, monkeypatch):
+    """Every test sees an empty user-trained agent folder: tests never read or write results/pretrained."""
+    monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path_factory.mktemp("user_pretrained")))

@@ -16,10 +16,34 @@ def test_same_seed_same_tables():
     assert set(c.tables["summary"]["seed"]) == {2}
     t2 = a.tables["table2_environment_1"]
     assert "path_length (paper: Table 2)" in t2 and "exploration_time_min (paper: Table 2)" in t2
-    verdicts = a.tables["verdicts"]
-    assert set(verdicts["holds"]) <= {"yes", "no", "undetermined"}
-    edge = verdicts[verdicts["claim"].str.contains("cliff edge")]
-    assert list(edge["map"]) == ["cliff_world"]  # only the cliff world has a cliff
+    claims = a.claims
+    assert tuple(claims.columns) == ("claim", "paper", "ours", "holds", "evidence")
+    assert set(claims["holds"]) <= {"yes", "partly", "no", "undetermined"}
+    edge = claims[claims["claim"].str.contains("cliff edge")]
+    assert len(edge) == 1 and edge["claim"].iloc[0].startswith("cliff world")  # only the cliff world has a cliff
+    pd.testing.assert_frame_equal(a.claims.drop(index=a.claims.index[a.claims["claim"].str.contains("time")]),
+                                  b.claims.drop(index=b.claims.index[b.claims["claim"].str.contains("time")]))
+
+
+def test_claims_follow_the_noise_rule():
+    """A difference inside the spread over seeds is not a yes; a clear one is; one seed decides nothing."""
+    def summary(q_len, s_len):
+        rows = []
+        for algo, lens in (("q_learning", q_len), ("sarsa", s_len)):
+            for seed, n in enumerate(lens):
+                rows.append({"map": "environment_1", "algorithm": algo, "seed": seed, "path_length": n,
+                             "reached_goal": True, "bfs_length": 42, "cliff_side_cells": float("nan"),
+                             "episodes_to_convergence": 100.0, "episodes": 1500, "train_time_s": 1.0})
+        return pd.DataFrame(rows)
+
+    def holds(q_len, s_len):
+        c = ch01.claims(summary(q_len, s_len))
+        return c.set_index("claim")["holds"]["Environment 1: Q-learning's greedy path is shorter than SARSA's"]
+
+    assert holds([42, 42, 43], [60, 62, 64]) == "yes"
+    assert holds([42, 50, 58], [48, 52, 60]) == "undetermined"  # inside the spread
+    assert holds([60, 62, 64], [42, 42, 43]) == "no"
+    assert holds([42], [62]) == "undetermined"  # one seed decides nothing
 
 
 def test_cliff_side_cells_counts_cells_beside_the_cliff():

@@ -4,18 +4,22 @@ from __future__ import annotations
 
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 from navlab.envs.connectivity_city import (ACTIONS_TABLE_4_1, GOAL, START_POINTS, CityConfig,
                                            ConnectivityCity, default_scene)
-from navlab.envs.radio import BaseStation, Building, Scene, sinr_db
+from navlab.envs.radio import BaseStation, Building, RadioParams, Scene, sinr_db
 
 
-@pytest.mark.parametrize("mode", ["discrete", "continuous"])
-def test_check_env_passes(mode):
-    check_env(ConnectivityCity(mode, render_mode="rgb_array"), skip_render_check=False)
+@pytest.mark.parametrize("env_id, mode", [("navlab/ConnectivityCity-v0", "discrete"),
+                                          ("navlab/ConnectivityCityContinuous-v0", "continuous")])
+def test_check_env_passes(env_id, mode):
+    env = gym.make(env_id, render_mode="rgb_array")
+    assert env.unwrapped.action_mode == mode
+    check_env(env.unwrapped, skip_render_check=False)
 
 
 def test_scene_matches_table_5_1():
@@ -35,10 +39,9 @@ def test_discrete_actions_follow_table_4_1():
         env.reset(seed=0)
         p0 = env.pos.copy()
         env.step(a)
-        move = env.pos - p0
-        if env.pos[1] >= 0 and 0 <= env.pos[0] <= 500:
-            assert np.linalg.norm(move) == pytest.approx(30.0)
-            assert move / 30.0 == pytest.approx(np.array([dx, dy]) / math.hypot(dx, dy))
+        move = env.pos - p0  # the UAV moves also on the step that leaves the area (south)
+        assert np.linalg.norm(move) == pytest.approx(30.0)
+        assert move / 30.0 == pytest.approx(np.array([dx, dy]) / math.hypot(dx, dy))
 
 
 def test_continuous_same_reach_and_heading():
@@ -122,8 +125,10 @@ def test_random_start_is_seeded():
 
 def test_render_draws_heatmap_and_path():
     env = ConnectivityCity("discrete", start=0, render_mode="rgb_array")
+    before = env.render()  # before reset(): the scene without a path
     env.reset(seed=0)
     img0 = env.render()
+    assert before.shape == img0.shape and (before != img0).any()  # the start point of the path shows
     for _ in range(4):
         env.step(1)
     img1 = env.render()
@@ -150,3 +155,61 @@ def test_bad_inputs_are_clear():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="0..7"):
         env.step(8)
+
+
+def test_bad_actions_are_refused_before_anything_moves():
+    env = ConnectivityCity("continuous", start=2)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2, np.float32))
+    obs0, _ = env.reset(seed=0)
+    for bad in ([np.nan, 0.0], [0.0, np.inf], [1.5, 0.0], [-1.01, 0.0], [0.5], [[0.5, 0.5]], [0.1, 0.2, 0.3], "ab"):
+        with pytest.raises(ValueError, match="action"):
+            env.step(np.asarray(bad) if not isinstance(bad, str) else bad)
+    assert np.array_equal(env.pos, START_POINTS[2]) and env._steps == 0 and len(env.path) == 1
+    obs, *_ = env.step(np.array([1.0, 1.0], np.float32))  # the bounds themselves are fine
+    assert env.observation_space.contains(obs) and np.isfinite(obs).all()
+    disc = ConnectivityCity("discrete", start=2)
+    disc.reset(seed=0)
+    for bad in (8, -1, 2.0, np.nan, np.array([1, 2]), True):
+        with pytest.raises(ValueError, match="action"):
+            disc.step(bad)
+    assert disc.step(np.array(1))[0] in disc.observation_space  # SB3's 0-d integer array
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"step_length": float("nan")}, "step_length"), ({"step_length": -30.0}, "step_length"),
+    ({"max_steps": 60.5}, "max_steps"), ({"max_steps": 0}, "max_steps"), ({"max_steps": "60"}, "max_steps"),
+    ({"collision_penalty": float("nan")}, "collision_penalty"),
+    ({"out_of_area_penalty": float("inf")}, "out_of_area_penalty"),
+    ({"sinr_lo_db": float("nan")}, "sinr_lo_db"), ({"sinr_hi_db": -5.0}, "sinr_hi_db"),
+    ({"omega1": float("nan")}, "omega1"), ({"omega2": float("nan")}, "omega2"),
+])
+def test_city_config_is_validated_by_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        CityConfig(**kwargs)
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: ConnectivityCity(omega=(0.5,)), "omega"),
+    (lambda: ConnectivityCity(omega=(0.5, 0.5, 0.5)), "omega"),
+    (lambda: ConnectivityCity(omega=(float("nan"), 0.5)), "omega1"),
+    (lambda: ConnectivityCity(config={"omega1": 0.5}), "config"),
+    (lambda: Building(float("nan"), 0, 10, 10, 50), "x"),
+    (lambda: Building(10, 10, -5, 10, 50), "width"),
+    (lambda: Building(10, 10, 5, 10, float("nan")), "height"),
+    (lambda: BaseStation(float("nan"), 10), "x"),
+    (lambda: BaseStation(10, 10, -1.0), "height"),
+    (lambda: RadioParams(los_exponent=float("nan")), "los_exponent"),
+    (lambda: RadioParams(nlos_exponent=-4.0), "nlos_exponent"),
+    (lambda: RadioParams(near_field_db=float("inf")), "near_field_db"),
+    (lambda: RadioParams(sector_azimuth_deg=(0.0, 120.0)), "sector_azimuth_deg"),
+    (lambda: RadioParams(bs_elements=8.5), "bs_elements"),
+    (lambda: RadioParams(gain_theta_unit="grad"), "gain_theta_unit"),
+    (lambda: RadioParams(interference_sector="yes"), "interference_sector"),
+    (lambda: Scene((), (BaseStation(10, 10),), size=(500.0,)), "size"),
+    (lambda: Scene((), (BaseStation(10, 10),), uav_height=float("nan")), "uav_height"),
+    (lambda: Scene(((10, 10, 5, 5, 50),), (BaseStation(100, 100),)), "buildings"),
+])
+def test_scene_and_env_arguments_are_validated_by_field(make, field):
+    with pytest.raises((ValueError, TypeError), match=field):
+        make()

@@ -12,7 +12,7 @@ import pytest
 from navlab.envs.connectivity_city import START_POINTS
 from navlab.experiments import ch03, get
 from navlab.papers import table
-from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pretrained, pretrained_dir
+from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pretrained, shipped_dir, user_dir
 
 
 def _table_values(name: str) -> dict:
@@ -56,12 +56,12 @@ def test_paper_tables_load_with_provenance():
     assert a2c["avg_sinr_db"] == 19.02 and a2c["flight_distance_m"] == 521
 
 
-SHIPPED = list_pretrained(ch03.CHAPTER)
+SHIPPED = list_pretrained(ch03.CHAPTER, source="shipped")
 
 
 def test_pretrained_agents_are_shipped_small_and_recorded():
     assert len(SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
-    size = sum(p.stat().st_size for p in pretrained_dir(ch03.CHAPTER).iterdir())
+    size = sum(p.stat().st_size for p in shipped_dir(ch03.CHAPTER).iterdir())
     assert size < 3 * 2**20
     for rec in SHIPPED:
         assert rec.command.startswith("navlab train ch03")
@@ -82,32 +82,32 @@ def test_each_pretrained_agent_loads_and_flies(rec):
     assert rec.extra["reached_goal"] == [True, True, True]
 
 
-def test_mismatched_env_params_fail_with_what_differs(tmp_path):
+def test_mismatched_env_params_fail_with_what_differs():
     rec = next(r for r in SHIPPED if r.algorithm == "DQN")
     params = ch03.current_env_params("DQN", (rec.env_params["config"]["omega1"],
                                              rec.env_params["config"]["omega2"]))
-    assert load_pretrained(rec.path, params) is not None
+    assert load_pretrained(ch03.CHAPTER, rec.name, params) is not None
     params["config"]["omega2"] = 0.123
     params["scene"]["base_stations"][0] = [100.0, 100.0, 20.0]
     with pytest.raises(PretrainedMismatchError) as err:
-        load_pretrained(rec.path, params)
+        load_pretrained(ch03.CHAPTER, rec.name, params)
     msg = str(err.value)
     assert "config.omega2" in msg and "scene.base_stations" in msg and "navlab train ch03" in msg
-    # an agent recorded on other env parameters, loaded through the chapter's loader
-    folder = tmp_path / "agents"
-    folder.mkdir()
+    # a user-trained agent recorded on other env parameters hides the shipped one and is refused
+    folder = user_dir(ch03.CHAPTER)
+    folder.mkdir(parents=True)
     shutil.copy(rec.path, folder / rec.path.name)
     meta = json.loads(rec.path.with_suffix(".json").read_text())
     meta["env_params"]["config"]["step_length"] = 25.0
     (folder / rec.path.with_suffix(".json").name).write_text(json.dumps(meta))
     with pytest.raises(PretrainedMismatchError, match="config.step_length: recorded 25.0, current 30.0"):
         ch03.load_agent("DQN", rec.seed, (rec.env_params["config"]["omega1"],
-                                           rec.env_params["config"]["omega2"]), folder=folder)
+                                           rec.env_params["config"]["omega2"]))
 
 
-def test_missing_agent_says_how_to_make_it(tmp_path):
+def test_missing_agent_says_how_to_make_it():
     with pytest.raises(FileNotFoundError, match="navlab train ch03"):
-        ch03.load_agent("A2C", 0, folder=tmp_path)
+        ch03.load_agent("A2C", 99)
     with pytest.raises(ValueError, match="unknown algorithm"):
         ch03.make_env("PPO")
 
@@ -121,46 +121,49 @@ def test_run_smoke_tables_figures_and_reproducible():
     side = r1.tables["tables5_4_to_5_6_side_by_side"]
     assert "avg_sinr_db (paper: thesis Tables 5.4–5.6)" in side.columns
     assert len(side) == 6 and (side["budget"] == "smoke").all()
-    claim = r1.tables["claim_check"]
-    assert list(claim["start"]) == list(ch03.START_LABELS)
-    # the claim column is computed from our numbers
-    row = ours.groupby(["start", "algorithm"])["avg_sinr_db"].mean()
-    for _, c in claim.iterrows():
-        assert c["A2C higher avg SINR (ours)"] == (row[(c["start"], "A2C")] > row[(c["start"], "DQN")])
     assert set(r1.figures) == {"heatmap", "trajectories", "sinr_along_flight"}
-    assert set(r1.tables["verdicts"]["holds here"]) <= {"yes", "partly", "no"}
+    # one seed decides no comparison between the algorithms
+    claims = r1.claims.set_index("claim")["holds"]
+    assert claims["A2C keeps a higher average SINR than DQN from every start"] == "undetermined"
     import matplotlib.pyplot as plt
     plt.close("all")
 
 
-def test_verdicts_follow_the_numbers():
+def test_claims_follow_the_numbers_and_the_noise_rule():
     rows = []
-    for seed, (a_sinr, d_sinr, a_dist, d_dist) in enumerate([(60, 50, 500, 510), (61, 52, 500, 505)]):
+    for seed, (a_sinr, d_sinr, a_dist, d_dist) in enumerate([(60, 50, 500, 510), (61, 52, 500, 505), (60.5, 51, 501, 507)]):
         for s in ch03.START_LABELS:
             rows.append({"start": s, "algorithm": "A2C", "seed": seed, "avg_sinr_db": a_sinr, "best_sinr_db": 66,
                          "worst_sinr_db": 40, "flight_distance_m": a_dist, "reached_goal": True})
             rows.append({"start": s, "algorithm": "DQN", "seed": seed, "avg_sinr_db": d_sinr, "best_sinr_db": 66,
                          "worst_sinr_db": 40, "flight_distance_m": d_dist, "reached_goal": True})
     ours = pd.DataFrame(rows)
-    v = ch03.verdicts(ours).set_index("claim (thesis, Section 5.4)")["holds here"]
+    v = ch03.claims(ours)["holds"]
     assert list(v) == ["yes", "yes", "yes", "yes"]
     ours.loc[(ours.start == "[0, 0]") & (ours.algorithm == "A2C"), "avg_sinr_db"] = 40
     ours.loc[(ours.start == "[70, 0]") & (ours.algorithm == "A2C"), "flight_distance_m"] = 700
-    v = ch03.verdicts(ours)["holds here"].tolist()
+    v = ch03.claims(ours)["holds"].tolist()
     assert v[:2] == ["partly", "partly"]
     ours["avg_sinr_db"] = np.where(ours.algorithm == "A2C", 0, 50)
-    assert ch03.verdicts(ours)["holds here"].iloc[0] == "no"
+    assert ch03.claims(ours)["holds"].iloc[0] == "no"
+    # a 1 dB edge inside a 3 dB spread over seeds is not a yes
+    noisy = ours.copy()
+    spread = noisy["seed"].map({0: 3.0, 1: -3.0, 2: 0.0})
+    noisy["avg_sinr_db"] = np.where(noisy.algorithm == "A2C", 61 + spread, 60)
+    assert ch03.claims(noisy)["holds"].iloc[0] == "undetermined"
 
 
-def test_train_smoke_writes_loadable_records(tmp_path):
-    paths = ch03.train(budget="smoke", seeds=[3], out_dir=tmp_path, progress=False,
+def test_train_smoke_writes_loadable_records():
+    paths = ch03.train(budget="smoke", seeds=[3], progress=False,
                        command="navlab train ch03 --budget smoke --seed 3")
     assert len(paths) == 2 * len(ch03.OMEGA_SETTINGS)
-    assert not list(tmp_path.glob("*.tmp"))
+    # training writes the user's folder, never the shipped agents
+    assert all(p.parent == user_dir(ch03.CHAPTER) for p in paths)
+    assert not list(user_dir(ch03.CHAPTER).glob("*.tmp"))
     rec = json.loads(paths[0].with_suffix(".json").read_text())
     assert rec["seed"] == 3 and rec["budget"] == "smoke" and rec["command"].endswith("--seed 3")
     assert rec["env_params"]["scene"]["buildings"]
-    model = ch03.load_agent("DQN", 3, folder=tmp_path)
+    model = ch03.load_agent("DQN", 3)
     assert ch03.fly(model, "DQN", 0)["steps"] > 0
 
 

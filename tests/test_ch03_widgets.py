@@ -1,8 +1,7 @@
-"""Widget callbacks and exercise checks of chapter 03 (plain functions, called directly)."""
+"""Widget callbacks of chapter 03 (plain functions, called directly). The exercise checks are tested in
+tests/test_exercises_ch03.py."""
 
 from __future__ import annotations
-
-import math
 
 import matplotlib
 
@@ -11,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from navlab.envs.connectivity_city import GOAL, START_POINTS, default_scene  # noqa: E402
+from navlab.envs.connectivity_city import default_scene  # noqa: E402
 from navlab.widgets import ch03 as w  # noqa: E402
 
 
@@ -45,6 +44,7 @@ def test_fly_pretrained_and_panel_figure():
     assert all(r["reached_goal"] for r in runs)
     fig = w.panel_figure(default_scene(), runs)
     assert len(fig.axes) >= 2
+    assert len(fig.axes[1].get_lines()) == len(runs)  # one SINR trace per flight
     plt.close(fig)
     text = w.summary_text(runs)
     assert "DQN" in text and "A2C" in text and "dB" in text
@@ -57,31 +57,22 @@ def test_omega_setting_changes_the_policy():
     assert any(not np.array_equal(x["path"], y["path"]) for x, y in zip(a, b))
 
 
+def test_fly_pretrained_flies_in_the_given_city():
+    """The same policies in a city with BS 2 moved next to their path: the SINR they see changes."""
+    default = w.fly_pretrained(0.5, 0)
+    moved = w.fly_pretrained(0.5, 0, w.scene_with_bs(2, 90, 390))
+    for a, b in zip(default, moved):
+        assert a["algorithm"] == b["algorithm"]
+        assert abs(a["avg_sinr_db"] - b["avg_sinr_db"]) > 0.5
+
+
 def test_retrain_and_fly_short():
+    from navlab.envs.connectivity_city import START_POINTS
+
     runs = w.retrain_and_fly(0.5, 1, w.scene_with_bs(0, 100, 450), budget="smoke", timesteps=120)
-    assert len(runs) == 2 and all(len(r["path"]) >= 2 for r in runs)
+    assert [r["algorithm"] for r in runs] == ["DQN", "A2C"]
+    for r in runs:
+        assert len(r["path"]) >= 2 and r["start"] == 1
+        np.testing.assert_allclose(r["path"][0], START_POINTS[1])
     with pytest.raises(ValueError, match="omega2"):
         w.retrain_and_fly(1.0, 0, default_scene(), budget="smoke", timesteps=10)
-
-
-def test_exercise_checks_accept_right_and_reject_wrong():
-    s = START_POINTS[2]
-    dx, dy = abs(GOAL[0] - s[0]), abs(GOAL[1] - s[1])
-    right = math.sqrt(2) * min(dx, dy) + max(dx, dy) - min(dx, dy) - math.hypot(dx, dy)
-    assert "correct" in w.check_octile_overhead(right, 2)
-    with pytest.raises(AssertionError):
-        w.check_octile_overhead(0.0, 2)
-    d = math.hypot(150, 80)
-    assert "correct" in w.check_nlos_drop(10 * 1.9 * math.log10(d))
-    with pytest.raises(AssertionError):
-        w.check_nlos_drop(3.0)
-    assert w.check_nlos_drop(None) == w.check_octile_overhead(None) == w.NOT_ATTEMPTED
-
-
-def test_disagreement_check():
-    base = default_scene().base_stations[0]
-    ref = w.disagreement(0, base.x, base.y)
-    assert ref >= 0
-    with pytest.raises(AssertionError):
-        w.check_disagreement((0, base.x, base.y))  # the default city cannot beat itself
-    assert w.check_disagreement(None) == w.NOT_ATTEMPTED

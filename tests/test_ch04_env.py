@@ -1,34 +1,55 @@
 """USVEnv: Gymnasium API, scenarios of §2.2.4, observations (Eqs. 3-8), fuzzing, rendering."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from navlab.envs.usv import USVEnv, USVParams, buoy_positions, sample_layout, scenario_config
+from navlab.envs.usv import (AllocationParams, DisturbanceParams, RewardConfig, ScenarioConfig, USVEnv, USVParams,
+                             buoy_positions, sample_layout, scenario_config)
+from navlab.envs.usv.allocation import ThrusterLayout
+from navlab.envs.usv.env import HullParams
 
 
 @pytest.mark.parametrize("scenario", ["CA1", "CA2", "CA3"])
 @pytest.mark.parametrize("allocation,disturbance", [("direct", False), ("slsqp", True)])
 def test_check_env(scenario, allocation, disturbance):
-    env = USVEnv(USVParams(scenario=scenario, allocation=allocation, disturbance=disturbance))
-    check_env(env, skip_render_check=True)
+    env = gym.make(f"navlab/USV-{scenario}-v0", allocation=allocation, disturbance=disturbance,
+                   render_mode="rgb_array")
+    assert env.unwrapped.params == USVParams(scenario=scenario, allocation=allocation, disturbance=disturbance)
+    check_env(env.unwrapped, skip_render_check=False)
 
 
 @pytest.mark.parametrize("scenario", ["CA1", "CA2", "CA3"])
-def test_fuzz_random_actions(scenario):
+def test_fuzz_random_actions_with_wind_and_waves(scenario):
+    """Disturbances on (the contract's 10 000-step fuzz in test_env_contract.py runs without them)."""
     env = USVEnv(USVParams(scenario=scenario, disturbance=True))
     env.action_space.seed(1)
     obs, _ = env.reset(seed=1)
-    outcomes = set()
+    outcomes = []
     for _ in range(1500):
-        action = env.action_space.sample() * 3.0  # also out-of-range actions (clipped)
-        obs, r, term, trunc, info = env.step(action)
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
         assert np.all(np.isfinite(obs)) and np.isfinite(r)
         assert env.observation_space.contains(obs)
         if term or trunc:
-            outcomes.add(info["outcome"])
+            assert info["outcome"] in {"target_reached", "collision", "step_limit", "exited_workspace"}
+            assert term == (info["outcome"] != "step_limit") and trunc == (info["outcome"] == "step_limit")
+            outcomes.append(info["outcome"])
             obs, _ = env.reset()
-    assert outcomes <= {"target_reached", "collision", "step_limit", "exited_workspace"} and outcomes
+    assert outcomes, "no episode ended in 1500 steps"
+
+
+def test_actions_outside_the_space_are_refused():
+    env = USVEnv(USVParams(scenario="CA1"))
+    env.reset(seed=0)
+    for bad in ([3.0, 0.0, 0.0], [0.0, -1.5, 0.0], [np.nan, 0.0, 0.0], [0.0, 0.0, np.inf], [1.0, 1.0],
+                [[1.0, 1.0, 0.0]], [1.0, 1.0, 0.0, 0.0]):
+        with pytest.raises(ValueError, match="action"):
+            env.step(np.asarray(bad))
+    assert env.steps == 0 and len(env.path) == 1  # nothing moved
+    env.step(np.array([1.0, -1.0, 1.0]))  # the bounds themselves are in the space
+    env.step([1.0, 1.0, 0.0])  # a list is fine
+    assert env.steps == 2
 
 
 def test_same_seed_same_episode():
@@ -120,11 +141,16 @@ def test_absent_obstacles_are_far_and_curriculum_is_empty():
 
 def test_render_draws_the_scene():
     env = USVEnv(USVParams(scenario="CA3"), render_mode="rgb_array")
+    with pytest.raises(RuntimeError, match="reset"):
+        env.render()  # nothing to draw yet: the layout is drawn at reset
     env.reset(seed=0)
+    first = env.render()
     for _ in range(5):
         env.step(np.array([1.0, 1.0, 0.0]))
     img = env.render()
     assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8 and img.std() > 5
+    assert img.shape == first.shape and (img != first).any()  # the path and the title changed
+    assert USVEnv(USVParams(scenario="CA3")).render() is None  # render_mode None
 
 
 def test_bad_parameters():
@@ -137,3 +163,59 @@ def test_bad_parameters():
     env = USVEnv()
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="curriculum_episodes"):
+        USVEnv(curriculum_episodes=1.5)
+    with pytest.raises(TypeError, match="params"):
+        USVEnv(params={"scenario": "CA1"})
+    assert USVParams(scenario="ca2").scenario == "CA2"
+
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"scenario": "CA9"}, "scenario"), ({"scenario": 1}, "scenario"),
+    ({"allocation": "magic"}, "allocation"), ({"disturbance": "yes"}, "disturbance"),
+    ({"dt_agent": NAN}, "dt_agent"), ({"dt_agent": 0.0}, "dt_agent"), ({"dt_agent": -1.0}, "dt_agent"),
+    ({"n_substeps": 2.5}, "n_substeps"), ({"n_substeps": 0}, "n_substeps"), ({"n_substeps": "5"}, "n_substeps"),
+    ({"target_radius": -5.0}, "target_radius"), ({"target_radius": NAN}, "target_radius"),
+    ({"buoy_radius": -1.0}, "buoy_radius"), ({"buoy_radius": 0.0}, "buoy_radius"),
+    ({"vessel_length": NAN}, "vessel_length"), ({"vessel_beam": -2.4}, "vessel_beam"),
+    ({"tau_max": (400.0, 250.0)}, "tau_max"), ({"tau_max": (400.0, 250.0, 400.0, 1.0)}, "tau_max"),
+    ({"tau_max": (400.0, NAN, 400.0)}, r"tau_max\[1\]"), ({"tau_max": (400.0, 250.0, -1.0)}, r"tau_max\[2\]"),
+    ({"tau_max": 400.0}, "tau_max"),
+    ({"reward": {"gamma_oa": 1.0}}, "reward"), ({"hull": None}, "hull"), ({"thrust": 1}, "thrust"),
+    ({"disturbance_params": {}}, "disturbance_params"),
+])
+def test_usv_params_are_validated_by_field(kwargs, field):
+    with pytest.raises((ValueError, TypeError), match=field):
+        USVParams(**kwargs)
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: HullParams(mass=0.0), "mass"), (lambda: HullParams(izz=NAN), "izz"),
+    (lambda: HullParams(length=-4.9), "length"), (lambda: HullParams(x_uu=-1.0), "x_uu"),
+    (lambda: AllocationParams(u_max=NAN), "u_max"), (lambda: AllocationParams(u_min=50.0), "u_min"),
+    (lambda: AllocationParams(q=-1.0), "q"), (lambda: AllocationParams(d_delta_max=0.0), "d_delta_max"),
+    (lambda: AllocationParams(delta_max=4.0), "delta_max"), (lambda: AllocationParams(layout=(1, 2, 3)), "layout"),
+    (lambda: ThrusterLayout(x=(-2.37, -2.37)), "x"), (lambda: ThrusterLayout(alpha=(0.0, NAN, 1.0)), r"alpha\[1\]"),
+    (lambda: DisturbanceParams(wind_mean=-6.0), "wind_mean"), (lambda: DisturbanceParams(wind_variance=NAN), "wind_variance"),
+    (lambda: DisturbanceParams(wind_tau_s=0.0), "wind_tau_s"), (lambda: DisturbanceParams(wave_period=-5.0), "wave_period"),
+    (lambda: DisturbanceParams(wave_gain=-1.0), "wave_gain"), (lambda: DisturbanceParams(wave_drift=NAN), "wave_drift"),
+    (lambda: ScenarioConfig("CA4"), "name"), (lambda: ScenarioConfig("CA1", max_steps=300.5), "max_steps"),
+    (lambda: ScenarioConfig("CA1", max_steps=0), "max_steps"), (lambda: ScenarioConfig("CA1", n_buoys=(3, 1)), "n_buoys"),
+    (lambda: ScenarioConfig("CA1", n_buoys=(1,)), "n_buoys"), (lambda: ScenarioConfig("CA1", n_buoys=(1, 9)), "n_buoys"),
+    (lambda: ScenarioConfig("CA1", workspace_radius=-100.0), "workspace_radius"),
+    (lambda: ScenarioConfig("CA1", vessel_speed=(2.0, 1.0)), "vessel_speed"),
+    (lambda: ScenarioConfig("CA1", n_slots=0), "n_slots"), (lambda: ScenarioConfig("CA1", start_radius=NAN), "start_radius"),
+    (lambda: RewardConfig.from_name("C_1_1_junk"), "C_1_1_junk"),
+])
+def test_nested_usv_configs_are_validated_by_field(make, field):
+    with pytest.raises((ValueError, TypeError), match=field):
+        make()
+
+
+def test_valid_usv_params_keep_their_values():
+    p = USVParams(scenario="CA3", tau_max=[300, 200, 100], n_substeps=np.int64(4), disturbance=np.bool_(True))
+    assert p.tau_max == (300.0, 200.0, 100.0) and p.n_substeps == 4 and p.disturbance is True
+    assert p.as_dict()["tau_max"] == [300.0, 200.0, 100.0] and p.as_dict()["disturbance_params"] is not None

@@ -33,13 +33,21 @@ def test_terminal_term_eq12():
         reward_terms(0, [], cfg, outcome="sunk")
 
 
-def test_vectorised_shapes_and_total():
+def test_vectorised_shapes_values_and_total():
     cfg = RewardConfig()
-    chi = np.zeros((4, 5))
-    d = np.full((4, 5, 2), 30.0)
+    rng = np.random.default_rng(0)
+    chi = rng.uniform(-np.pi, np.pi, size=(4, 5))
+    d = rng.uniform(0.0, 80.0, size=(4, 5, 2))
     t = reward_terms(chi, d, cfg)
     assert t.target_course.shape == (4, 5) and t.obstacle_avoidance.shape == (4, 5)
-    np.testing.assert_allclose(t.total, t.target_course + t.obstacle_avoidance)
+    for i, j in ((0, 0), (1, 3), (3, 4)):  # each element is the scalar evaluation of Eqs. 10-11
+        one = reward_terms(float(chi[i, j]), d[i, j], cfg)
+        assert t.target_course[i, j] == pytest.approx(one.target_course)
+        assert t.obstacle_avoidance[i, j] == pytest.approx(one.obstacle_avoidance)
+        assert one.obstacle_avoidance == pytest.approx(-cfg.gamma_oa * np.exp(-(d[i, j] / cfg.beta) ** 4).sum())
+    assert len(np.unique(np.round(t.target_course, 12))) == 20  # not one value broadcast
+    won = reward_terms(chi, d, cfg, outcome="target_reached")
+    np.testing.assert_allclose(won.total, t.target_course + t.obstacle_avoidance + cfg.gamma_te)
 
 
 def test_larger_beta_penalises_from_further_away():
@@ -60,9 +68,11 @@ def test_beta_must_be_positive(beta):
         RewardConfig(beta=beta)
 
 
-def test_nan_weight_rejected():
-    with pytest.raises(RewardConfigError, match="finite"):
-        RewardConfig(gamma_oa=float("nan"))
+@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "beta", "gamma_te", "gamma_tf"])
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), "1.0", None])
+def test_non_finite_or_non_numeric_weight_rejected_by_name(field, value):
+    with pytest.raises(RewardConfigError, match=f"{field}.*finite"):
+        RewardConfig(**{field: value})
 
 
 def test_negative_distance_rejected():
@@ -76,8 +86,8 @@ def test_table1_grid():
     c = RewardConfig.from_name("C_3_2")
     assert (c.gamma_oa, c.gamma_tc) == (GAMMA_OA_GRID[2], GAMMA_TC_GRID[1]) == (5.0, 0.05)
     assert (c.delta, c.beta, c.gamma_te, c.gamma_tf) == (5, 25, 20, 20)
-    for bad in ("C_4_1", "X_1_1", "C_1"):
-        with pytest.raises(RewardConfigError):
+    for bad in ("C_4_1", "X_1_1", "C_1", "C_0_1", "C_1_1_junk", "C_2_1_D2", "c_1_1", "C_1_1 ", "", 11, None):
+        with pytest.raises(RewardConfigError, match="C_i_j"):
             RewardConfig.from_name(bad)
 
 

@@ -1,39 +1,45 @@
-"""The sweep engine: one result file per run, rerun skips, joblib and Ray backends."""
+"""The ch04 sweep through the kit's engine: one result file per run, rerun skips, joblib and Ray backends."""
 
 import json
 import os
 
 import pytest
 
-from navlab.experiments import ch04_sweep
-from navlab.experiments.ch04_sweep import RunSpec, grid_specs, load_results, run_one, run_sweep
+from navlab.cli import main
+from navlab.experiments import ch04
+from navlab.sweep import SweepRun, load_results, run_sweep
 
 
-def test_grid_specs_cover_table1_scenarios_and_seeds():
-    specs = grid_specs("smoke", [0, 1])
-    assert len(specs) == 9 * 3 * 2
-    assert len({s.run_id for s in specs}) == len(specs)
-    with pytest.raises(ValueError, match="scenario"):
-        grid_specs("smoke", [0], scenarios=["CA7"])
+def test_sweep_runs_cover_table1_scenarios_and_seeds():
+    runs = ch04.sweep_runs("smoke", [0, 1], {})
+    assert len(runs) == 9 * 3 * 2
+    assert len({r.run_id for r in runs}) == len(runs)
+    with pytest.raises(ValueError, match="CA7"):
+        ch04.sweep_runs("smoke", [0], {"scenarios": "CA7"})
+    with pytest.raises(ValueError):
+        ch04.sweep_runs("smoke", [0], {"agents": "C_9_9"})
+
+
+def _run(agent: str, scenario: str = "CA2", seed: int = 0) -> SweepRun:
+    return ch04.sweep_runs("smoke", [seed], {"agents": agent, "scenarios": scenario})[0]
 
 
 def test_run_writes_one_file_and_rerun_skips(tmp_path):
-    spec = RunSpec("C_2_1", "CA2", 0, "smoke")
-    path = run_one(spec, tmp_path)
+    run = _run("C_2_1")
+    [path] = run_sweep([run], ch04.sweep_run_one, tmp_path, progress=False)
     data = json.loads(path.read_text())
-    assert data["spec"]["agent"] == "C_2_1" and len(data["episodes"]["outcome"]) == 3
+    assert data["params"]["agent"] == "C_2_1" and len(data["result"]["episodes"]["outcome"]) == 3
     mtime = os.stat(path).st_mtime_ns
-    run_sweep([spec], tmp_path, progress=False)  # finished -> skipped, file untouched
+    run_sweep([run], ch04.sweep_run_one, tmp_path, progress=False)  # finished -> skipped, file untouched
     assert os.stat(path).st_mtime_ns == mtime
     assert not list(tmp_path.glob("*.tmp"))
-    frame = load_results(tmp_path)
+    frame = ch04.sweep_episodes(load_results(tmp_path))
     assert set(frame["agent"]) == {"C_2_1"} and len(frame) == 3
+    assert set(ch04.claims({"CA2": frame.assign(name="C_1_1")})["holds"]) <= {"yes", "partly", "no", "undetermined"}
 
 
 def test_interrupted_sweep_keeps_finished_runs(tmp_path, monkeypatch):
-    specs = [RunSpec("C_1_1", "CA2", 0, "smoke"), RunSpec("C_3_3", "CA2", 0, "smoke")]
-    from navlab.experiments import ch04
-
+    runs = [_run("C_1_1"), _run("C_3_3")]
     real = ch04.train_agent
 
     def flaky(scenario, agent, seed, budget=None, progress=False):
@@ -43,42 +49,45 @@ def test_interrupted_sweep_keeps_finished_runs(tmp_path, monkeypatch):
 
     monkeypatch.setattr(ch04, "train_agent", flaky)
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(specs, tmp_path, progress=False)
-    assert [p.name for p in tmp_path.glob("*.json")] == [f"{specs[0].run_id}.json"]
+        run_sweep(runs, ch04.sweep_run_one, tmp_path, progress=False)
+    assert [p.name for p in tmp_path.glob("*.json")] == [f"{runs[0].run_id}.json"]
     assert not list(tmp_path.glob(".*tmp"))
     calls = []
     monkeypatch.setattr(ch04, "train_agent", lambda *a, **k: calls.append(a[1]) or real(*a[:3], a[3]))
-    run_sweep(specs, tmp_path, progress=False)
+    run_sweep(runs, ch04.sweep_run_one, tmp_path, progress=False)
     assert calls == ["C_3_3"]  # only the unfinished run is redone
 
 
-def test_bad_backend():
+def test_bad_backend_and_duplicate_ids(tmp_path):
     with pytest.raises(ValueError, match="backend"):
-        run_sweep([], "unused", backend="dask")
+        run_sweep([], ch04.sweep_run_one, tmp_path, backend="dask")
+    with pytest.raises(ValueError, match="unique"):
+        run_sweep([_run("C_1_1"), _run("C_1_1")], ch04.sweep_run_one, tmp_path)
 
 
-def test_main_cli(tmp_path, capsys):
-    rc = ch04_sweep.main(["--budget", "smoke", "--seeds", "0", "--scenarios", "CA2", "--agents", "C_1_3",
-                          "--out", str(tmp_path), "--no-progress"])
+def test_cli_sweep(tmp_path, capsys):
+    rc = main(["sweep", "ch04", "--budget", "smoke", "--seeds", "0", "--set", "scenarios=CA2", "--set", "agents=C_1_3",
+               "--out", str(tmp_path), "--no-progress"])
     assert rc == 0 and len(list(tmp_path.glob("*.json"))) == 1
-    assert ch04_sweep.main(["--budget", "huge", "--out", str(tmp_path)]) == 2
+    assert main(["sweep", "ch04", "--budget", "huge", "--out", str(tmp_path)]) == 2
     assert "unknown budget" in capsys.readouterr().err
+    assert main(["sweep", "ch04", "--set", "colour=red", "--out", str(tmp_path)]) == 2
+    assert "colour" in capsys.readouterr().err
 
 
 def test_ray_backend_on_a_local_instance(tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=1, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
     try:
-        spec = RunSpec("C_1_2", "CA2", 0, "smoke")
-        paths = run_sweep([spec], tmp_path, backend="ray", progress=False)
+        paths = run_sweep([_run("C_1_2")], ch04.sweep_run_one, tmp_path, backend="ray", progress=False)
         data = json.loads(paths[0].read_text())
-        assert data["spec"]["agent"] == "C_1_2" and len(data["episodes"]["outcome"]) == 3
+        assert data["params"]["agent"] == "C_1_2" and len(data["result"]["episodes"]["outcome"]) == 3
     finally:
         ray.shutdown()
 
 
 def test_same_seed_same_result(tmp_path):
-    spec = RunSpec("C_3_3", "CA1", 3, "smoke")
-    a = json.loads(run_one(spec, tmp_path / "a").read_text())["episodes"]
-    b = json.loads(run_one(spec, tmp_path / "b").read_text())["episodes"]
-    assert a == b
+    run = _run("C_3_3", "CA1", 3)
+    a = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "a", progress=False)[0].read_text())
+    b = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "b", progress=False)[0].read_text())
+    assert a["result"]["episodes"] == b["result"]["episodes"]

@@ -1,6 +1,8 @@
-"""Widget callbacks of chapter 04 (plain functions) and the experiment's paper comparison."""
+"""Widget callbacks of chapter 04 (plain functions) and the experiment's paper comparison. The exercise
+checks are tested in tests/test_exercises_ch04.py."""
 
 import numpy as np
+import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
@@ -8,8 +10,24 @@ from navlab.widgets import ch04 as w
 
 
 def test_reward_field_matches_reward_terms():
+    from navlab.envs.usv import RewardConfig, reward_terms
+
     f = w.reward_field(1.0, 0.05, 5.0, 25.0, scenario="CA1", course_deg=0.0, resolution=21)
     assert f["reward"].shape == (21, 21)
+    # any inside point: Eqs. 10 + 11 for a craft there, on course 0°, with the map's obstacles
+    cfg = RewardConfig(gamma_oa=1.0, gamma_tc=0.05, delta=5.0, beta=25.0)
+    checked = 0
+    for i, j in [(10, 10), (3, 12), (15, 6), (10, 17)]:
+        x, y = f["x"][j], f["y"][i]
+        if np.hypot(x, y) > 100.0:
+            assert np.isnan(f["reward"][i, j])  # outside the workspace
+            continue
+        chi = 0.0 - np.arctan2(f["target"][1] - y, f["target"][0] - x)
+        d = np.hypot(f["obstacles"][:, 0] - x, f["obstacles"][:, 1] - y)
+        t = reward_terms(chi, d, cfg)
+        assert f["reward"][i, j] == pytest.approx(t.target_course + t.obstacle_avoidance)
+        checked += 1
+    assert checked >= 3
     assert np.nanmax(f["target_course"]) <= 0.05 + 1e-12
     # the penalty is strongest at the buoys
     ob = f["obstacles"][0]
@@ -42,6 +60,11 @@ def test_compare_agents_side_by_side():
     fig, metrics = w.compare_agents(["C_1_1", "C_3_1"], scenario="CA1", n_episodes=2)
     assert isinstance(fig, Figure) and list(metrics["name"]) == ["C_1_1", "C_3_1"]
     assert set(metrics["episodes"]) == {2}
+    assert len(fig.axes) == 2 * 2  # one row of two episodes per agent
+    paths, again = w.evaluate_side_by_side(["C_1_1", "C_3_1"], scenario="CA1", n_episodes=2)
+    assert set(paths) == {"C_1_1", "C_3_1"} and all(len(p) == 2 for p in paths.values())
+    pd.testing.assert_frame_equal(again, metrics)  # the same variations: the same numbers twice
+    assert len(w.side_by_side_figure(paths, max_episodes=1).axes) == 2
     assert w.on_agents_change([], "CA1") == "pick one or more agents"
     with pytest.raises(ValueError, match="pick at least one"):
         w.compare_agents([], "CA1")
@@ -67,23 +90,6 @@ def test_registry_finds_ch04():
     assert exp.train is not None and exp.default_seeds("quick") == [0]
 
 
-def test_exercise_checks():
-    import pandas as pd
-
-    assert w.check_penalty_balance(None).startswith("not answered")
-    right = 0.05 / np.exp(-((20 / 25) ** 4))
-    assert w.check_penalty_balance(right).startswith("correct")
-    with pytest.raises(AssertionError, match="cancel"):
-        w.check_penalty_balance(0.05)
-    summary = pd.DataFrame({"name": ["C_1_1", "C_3_1"], "target_reached": [95.0, 40.0]})
-    assert w.check_ca1_choice("C_1_1", summary).startswith("correct")
-    with pytest.raises(AssertionError, match="40.0"):
-        w.check_ca1_choice("C_3_1", summary)
-    with pytest.raises(AssertionError, match="not in"):
-        w.check_ca1_choice("C_9_9", summary)
-    assert "errors 1.0 m" in w.prediction_error((11.0, 1.0), (10.0, 1.2))
-
-
 def test_plots_handle_empty_and_full_data():
     import pandas as pd
 
@@ -96,28 +102,3 @@ def test_plots_handle_empty_and_full_data():
     for fig in (plots.boxplots(ep), plots.ttc_pet(ep), plots.ttc_pet(ep.assign(pet=np.nan)),
                 plots.speed_clearance(__import__("navlab.experiments.ch04", fromlist=["x"]).summarise(ep))):
         fig.savefig(__import__("io").BytesIO(), format="png")
-
-
-def test_check_findings_verdicts():
-    import pandas as pd
-
-    from navlab.envs.usv import grid_names
-    from navlab.experiments import ch04
-
-    def summary(success):
-        rows = []
-        for n in grid_names() + ["C_2_1_D1", "C_2_1_D2", "C_1_3_D1", "C_1_3_D2"]:
-            oa = n.split("_")[1]
-            ok = success(n)
-            rows.append({"name": n, "target_reached": ok, "collision": 0.0, "step_limit": 100 - ok,
-                         "exited_workspace": 0.0, "mean_velocity": {"1": 1.2, "2": 0.8, "3": 0.5}[oa],
-                         "min_distance": {"1": 15.0, "2": 25.0, "3": 40.0}[oa]})
-        return pd.DataFrame(rows)
-
-    paperlike = summary(lambda n: 50.0 if n.startswith("C_3") else (100.0 if n.endswith("D2") else 95.0 if not n.endswith("D1") else 90.0))
-    f = ch04.check_findings({"CA1": paperlike, "CA2": paperlike, "CA3": paperlike}).set_index("finding")["verdict"]
-    assert f.iloc[0] == "holds" and f.iloc[1] == "holds" and f.iloc[2] == "holds" and f.iloc[3] == "holds"
-    assert f.filter(like="D2").eq("holds").all()
-    flat = summary(lambda n: 80.0)
-    g = ch04.check_findings({"CA1": flat, "CA2": flat}).set_index("finding")["verdict"]
-    assert g.iloc[0] == "does not hold" and g.filter(like="easier").eq("does not hold").all()

@@ -40,8 +40,8 @@ def test_console_script_runs_ch01_on_one_map(tmp_path):
     assert (out / "paths_cliff_world.png").stat().st_size > 1000
 
 
-def test_sweep_subcommand_hands_over_and_rejects_unknown(capsys):
-    assert main(["sweep", "ch01"]) == 2
+def test_sweep_subcommand_rejects_unknown(capsys):
+    assert main(["sweep", "ch01", "--budget", "smoke"]) == 2
     assert "no sweep" in capsys.readouterr().err
     assert main(["sweep", "ch99"]) == 2
     assert main(["sweep", "ch04", "--budget", "enormous"]) == 2
@@ -56,3 +56,30 @@ def test_n_jobs_only_where_supported(capsys):
 def test_course_subcommand_hands_over(tmp_path, capsys):
     assert main(["course", "check", "a1_tabular_control", "--build", str(tmp_path)]) == 2
     assert "not built" in capsys.readouterr().err
+
+
+def test_python_m_navlab_works_like_navlab():
+    proc = subprocess.run([sys.executable, "-m", "navlab", "list"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "ch01" in proc.stdout
+
+
+def test_run_writes_claims_and_meta(tmp_path):
+    import json
+
+    import pandas as pd
+
+    assert main(["run", "ch01", "--budget", "smoke", "--seed", "0,1", "--out", str(tmp_path), "--no-progress"]) == 0
+    claims = pd.read_csv(tmp_path / "claims.csv")
+    assert list(claims.columns) == ["claim", "paper", "ours", "holds", "evidence"]
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["budget"] == "smoke" and meta["seeds"] == [0, 1] and meta["seconds"] > 0 and meta["machine"]["cpus"]
+
+
+def test_bad_out_is_one_line(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "ch01", "--budget", "smoke", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a folder" in err[0]
+    assert main(["report", "--budget", "smoke", "--out", str(blocker)]) == 2
+    assert "not a folder" in capsys.readouterr().err

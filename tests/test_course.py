@@ -309,3 +309,90 @@ def test_a2_hidden_tests_pass_the_reference_and_catch_wrong_terms():
     assert all(_outcomes("a2_reward_design", "q3_my_term", {"my_term": margin}))
     for wrong in (rewards_closeness, kit_copy, unbounded):
         assert not all(_outcomes("a2_reward_design", "q3_my_term", {"my_term": wrong})), wrong.__name__
+
+
+# ------------------------------------------------------------------------------ the package's layout
+def test_package_modules_hold_their_jobs_and_reexport_every_public_name():
+    import importlib
+
+    from navlab.course import a1_tabular_control, a2_reward_design, leaks, otter_tools
+
+    for name in course.__all__:
+        assert getattr(course, name) is not None, name
+    assert course.build_assignment is otter_tools.build_assignment and course.grade is otter_tools.grade
+    assert course.check_student_copy is leaks.check_student_copy
+    assert course.train_with_update is a1_tabular_control.train_with_update
+    assert course.finetune_with_term is a2_reward_design.finetune_with_term
+    from navlab.envs.wrappers import ShapedReward
+
+    assert course.ShapedReward is ShapedReward  # the wrapper lives in navlab.envs, the course re-exports it
+    # the leak check knows nothing of otter: it only reads notebooks
+    assert "otter_tools" not in importlib.import_module("navlab.course.leaks").__dict__
+
+
+def test_command_line_runs_as_a_module_and_reports_errors_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "navlab.course", "check", "a1_tabular_control",
+                           "--build", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "is not built in" in proc.stderr
+    assert course.main(["check", "a9_nothing", "--build", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit):
+        course.main(["explode"])
+
+
+def test_check_student_copy_rejects_a_bad_argument():
+    with pytest.raises(TypeError, match="BuiltAssignment or a"):
+        course.check_student_copy(42)
+
+
+# ------------------------------------------------------------------------------ A2 helpers
+def test_grid_name_and_target():
+    from navlab.envs.usv import RewardConfig
+
+    assert course.grid_name(RewardConfig(gamma_oa=1.0, gamma_tc=0.05)) == "C_2_2"
+    assert course.grid_name(RewardConfig(gamma_oa=0.1, gamma_tc=0.025)) == "C_1_1"
+    assert course.grid_name(RewardConfig(gamma_oa=0.3, gamma_tc=0.05)) is None  # off the grid
+    assert course.grid_name(RewardConfig(gamma_oa=1.0, gamma_tc=0.05, delta=2.0)) is None  # not the study's δ
+    t = course.CA1_TARGET
+    assert t.met({"success_rate": t.success_rate, "clearance": t.clearance})
+    assert not t.met({"success_rate": t.success_rate - 0.01, "clearance": 100.0})
+    assert not t.met({"success_rate": 1.0, "clearance": t.clearance - 0.1})
+    assert not t.met({"success_rate": 1.0, "clearance": float("nan")})  # no successful episode
+    assert "20 CA1 evaluation variations" in t.describe()
+
+
+def test_kit_metrics_are_chapter_04s_summary():
+    import pandas as pd
+
+    ep = pd.DataFrame({"outcome": ["target_reached", "target_reached", "collision", "step_limit"],
+                       "mean_velocity": [1.0, 1.2, np.nan, np.nan], "min_distance": [10.0, 12.0, 1.0, 30.0]})
+    m = course.kit_metrics(ep)
+    assert m["success_rate"] == pytest.approx(0.5)
+    assert m["clearance"] == pytest.approx(11.0)  # over the successful episodes only
+
+
+def test_term_is_implemented_and_shaped_env():
+    from navlab.envs.usv import RewardConfig, USVEnv
+    from navlab.experiments import ch04
+
+    def term(chi_t, d, config):
+        return -np.clip(1 - np.asarray(d, float).min(axis=-1, initial=np.inf) / 15, 0, 1) ** 2 + 0 * np.asarray(chi_t)
+
+    assert course.term_is_implemented(term)
+    assert not course.term_is_implemented(lambda chi_t, d, config: ...)  # otter's prompt
+    assert not course.term_is_implemented(lambda chi_t, d, config: 0.0)  # one number for a batch of three
+    assert not course.term_is_implemented(lambda chi_t, d, config: np.full(3, np.nan))
+    on_grid = RewardConfig(gamma_oa=1.0, gamma_tc=0.05)
+    env = course.shaped_env(on_grid, term, 0.5)
+    assert isinstance(env, course.ShapedReward) and isinstance(env.unwrapped, USVEnv)
+    # built with the chapter's parameters for that agent, so the pretrained agent's parameter check passes
+    assert env.unwrapped.params == ch04.env_params("CA1", "C_2_2")
+    assert env.weight == 0.5 and env.term is term
+    off = RewardConfig(gamma_oa=0.3, gamma_tc=0.05)
+    assert course.shaped_env(off, term, 1.0).unwrapped.params.reward == off
+    for fn in (course.evaluate_pretrained, lambda c: course.finetune_with_term(c, term, 1.0, 10)):
+        with pytest.raises(ValueError, match="grid"):
+            fn(off)

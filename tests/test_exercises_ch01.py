@@ -33,3 +33,22 @@ def test_check_prediction():
     with pytest.raises(ValueError):
         check_prediction("faster", measured)
     assert check_prediction(None, measured) == NOT_ATTEMPTED
+
+
+def test_check_prediction_same_and_the_measured_epsilon_effect():
+    assert "right" in check_prediction("same", {0.01: 10.0, 0.2: 10.0})
+    with pytest.raises(AssertionError, match="same"):
+        check_prediction("shorter", {0.01: 10.0, 0.2: 10.0})
+    # measured on a small cliff map: SARSA's greedy path keeps further from the cliff at a larger ε,
+    # so at the smallest ε it is shorter; "longer" and "same" are rejected on that measurement
+    from navlab.envs import GridWorld
+    from navlab.exercises.ch01 import sarsa_path_vs_epsilon
+
+    env = GridWorld.from_text(".....\n.....\n.....\nSCCCG", max_steps=100)
+    lengths = sarsa_path_vs_epsilon(env, [0.01, 0.3], seeds=[0, 1], episodes=300)
+    assert lengths == sarsa_path_vs_epsilon(env, [0.01, 0.3], seeds=[0, 1], episodes=300)  # seeded: repeatable
+    assert lengths[0.01] < lengths[0.3]
+    assert "right" in check_prediction("shorter", lengths)
+    for wrong in ("longer", "same"):
+        with pytest.raises(AssertionError):
+            check_prediction(wrong, lengths)

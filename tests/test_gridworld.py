@@ -1,3 +1,4 @@
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -12,8 +13,18 @@ SMALL = "S.#\n.C.\n..G\n"
 
 @pytest.mark.parametrize("name", ["cliff_world", "environment_1", "environment_2"])
 def test_check_env_passes_on_every_map(name):
-    env = GridWorld.from_file(data_path("maps", f"{name}.txt"), render_mode="rgb_array")
-    check_env(env, skip_render_check=False)
+    env = gym.make("navlab/GridWorld-v0", map_name=name, render_mode="rgb_array")
+    assert env.unwrapped.rows == GridWorld.from_file(data_path("maps", f"{name}.txt")).rows
+    check_env(env.unwrapped, skip_render_check=False)
+
+
+def test_registered_default_is_the_cliff_world_and_unknown_maps_are_named():
+    env = gym.make("navlab/GridWorld-v0").unwrapped
+    assert env.name == "cliff_world" and (env.n_rows, env.n_cols) == (4, 9)
+    with pytest.raises(ValueError, match=r"unknown map_name 'nowhere'.*cliff_world"):
+        GridWorld(map_name="nowhere")
+    with pytest.raises(TypeError, match="rows or map_name"):
+        GridWorld(["S.G"], map_name="cliff_world")
 
 
 def test_shipped_maps_have_the_documented_shortest_paths():
@@ -58,12 +69,23 @@ def test_custom_rewards_and_truncation():
 def test_bad_rewards_and_actions_are_rejected():
     with pytest.raises(ValueError, match="step"):
         GridRewards(step=float("nan"))
+    with pytest.raises(ValueError, match="goal"):
+        GridRewards(goal="100")
     env = GridWorld.from_text(SMALL)
     env.reset()
-    with pytest.raises(ValueError, match="action"):
-        env.step(7)
+    for bad in (7, -1, 1.0, 2.7, float("nan"), np.array([1, 2]), True, "1"):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+    assert env.agent_cell == env.start and env.path == [env.start]  # a refused action changes nothing
+    for good in (3, np.int64(3), np.array(3)):  # int, numpy int, SB3's 0-d predict() output
+        env.reset()
+        assert env.cell_of(env.step(good)[0]) == (0, 1)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, 10.0, float("nan"), "60", True])
+def test_max_steps_must_be_a_positive_integer(bad):
     with pytest.raises(ValueError, match="max_steps"):
-        GridWorld.from_text(SMALL, max_steps=0)
+        GridWorld.from_text(SMALL, max_steps=bad)
 
 
 @pytest.mark.parametrize("text, line, column, words", [
@@ -93,20 +115,43 @@ def test_from_file_names_the_file(tmp_path):
         GridWorld.from_file(bad)
 
 
-def test_render_draws_an_image_with_q_overlay():
+def test_render_draws_the_agent_the_path_and_the_q_overlay():
     env = GridWorld.from_file(data_path("maps", "cliff_world.txt"), render_mode="rgb_array")
+    before_reset = env.render()  # works before reset(): the agent stands on the start cell
     env.reset()
+    at_start = env.render()
+    assert before_reset.ndim == 3 and before_reset.shape[2] == 3 and before_reset.dtype == np.uint8
+    np.testing.assert_array_equal(before_reset, at_start)
     env.step(UP)
-    frame = env.render()
+    moved = env.render()
+    assert moved.shape == at_start.shape and (moved != at_start).any()  # agent and path moved
+    env.render_path = False
+    no_path = env.render()
+    assert (no_path != moved).any()
     env.render_q = np.random.default_rng(1).normal(size=(env.n_states, 4))
     with_q = env.render()
-    assert with_q.shape[2] == 3 and not np.array_equal(with_q[..., :1].shape, ())
-    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
-    from navlab.plotting.gridworld import plot_grid
+    assert with_q.shape == no_path.shape and (with_q != no_path).any()  # the overlay shows
+    env.render_q = np.zeros((3, 4))
+    with pytest.raises(ValueError, match=r"\(n_states, 4\)"):
+        env.render()
+    assert GridWorld.from_text(SMALL).render() is None  # render_mode None draws nothing
 
+
+def test_plot_grid_labels_each_path_with_its_length():
+    from navlab.plotting.ch01 import plot_grid
+
+    env = GridWorld.from_file(data_path("maps", "cliff_world.txt"))
     q = np.random.default_rng(0).normal(size=(env.n_states, 4))
-    fig = plot_grid(env, q=q, paths={"bfs": bfs_shortest_path(env)})
-    assert fig.axes
+    fig = plot_grid(env, q=q, paths={"bfs": bfs_shortest_path(env), "sarsa": [env.start, (2, 0)]})
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == ["bfs: 10 steps", "sarsa: misses the goal"]
+    assert len(fig.axes) == 2  # the map and the Q colour bar
+
+
+def test_old_plotting_module_name_still_imports():
+    from navlab.plotting import ch01, gridworld
+
+    assert gridworld.plot_grid is ch01.plot_grid
 
 
 def test_bfs_returns_none_when_goal_is_walled_off():

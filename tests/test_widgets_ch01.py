@@ -2,7 +2,9 @@ import math
 
 import pytest
 
-from navlab.widgets.ch01 import panel, train_both
+from navlab.agents.classical import bfs_shortest_path
+from navlab.experiments.ch01 import cliff_side_cells
+from navlab.widgets.ch01 import PANEL_EPISODES, panel, train_both
 
 
 def test_train_both_returns_both_paths_and_a_figure():
@@ -10,14 +12,27 @@ def test_train_both_returns_both_paths_and_a_figure():
     assert set(run.results) == {"q_learning", "sarsa"}
     assert len(run.figure.axes) >= 3
     lengths = run.path_lengths()
-    assert all(math.isnan(v) or v >= 10 for v in lengths.values())
+    shortest = len(bfs_shortest_path(run.env)) - 1
+    # both greedy paths reach the goal (a NaN length would mean they do not) and none beats BFS
+    assert all(math.isfinite(v) for v in lengths.values()), lengths
+    assert all(v >= shortest for v in lengths.values())
+    assert lengths["q_learning"] == shortest  # Q-learning learns the optimal path along the cliff
+    for algo, res in run.results.items():
+        path = res.greedy_path(run.env)
+        assert path[-1] == run.env.goal and lengths[algo] == len(path) - 1
 
 
 def test_reward_sliders_change_the_outcome():
-    """A cliff that costs nothing leaves no reason for a detour: SARSA's path gets no longer than with -100."""
-    harsh = train_both("cliff_world", cliff=-100, episodes=400, seed=1).path_lengths()["sarsa"]
-    mild = train_both("cliff_world", cliff=-1, episodes=400, seed=1).path_lengths()["sarsa"]
-    assert mild <= harsh
+    """The cliff slider matters: at -100 SARSA keeps away from the cliff (a longer path); a cliff that
+    costs next to nothing (-1) leaves no reason for the detour, so its path gets strictly shorter."""
+    harsh = train_both("cliff_world", cliff=-100, episodes=400, seed=1)
+    mild = train_both("cliff_world", cliff=-1, episodes=400, seed=1)
+    h, m = harsh.path_lengths()["sarsa"], mild.path_lengths()["sarsa"]
+    assert math.isfinite(h) and math.isfinite(m)
+    assert m < h
+    side = {name: cliff_side_cells(run.env, run.results["sarsa"].greedy_path(run.env))
+            for name, run in (("harsh", harsh), ("mild", mild))}
+    assert side["mild"] > side["harsh"]  # the shorter path is the one along the cliff
 
 
 def test_unknown_map_is_rejected():
@@ -29,3 +44,5 @@ def test_panel_button_runs_the_callback():
     ui = panel(budget="smoke")
     run = ui.train()
     assert run.env.name == "cliff_world"
+    assert set(run.results) == {"q_learning", "sarsa"}
+    assert len(run.results["sarsa"].history) == PANEL_EPISODES("smoke")  # the panel's episodes slider

@@ -1,18 +1,20 @@
-"""``navlab`` command line: list, run and train experiments headless.
+"""``navlab`` command line (also ``python -m navlab``): list, run, train, sweep and report.
 
     navlab list
-    navlab run ch01 --budget quick --seed 0-9 --out results/ch01
-    navlab train ch03 --budget quick --seed 0
-    navlab sweep ch04 --budget quick --seeds 0-2 --backend ray --address auto
+    navlab run ch01 --budget quick --seed 0-9 --out results/ch01/quick
+    navlab train ch03 --budget quick --seed 0-2            # into results/pretrained/ch03 (yours)
+    navlab train ch03 --budget quick --seed 0-2 --ship     # into data/pretrained/ch03 (the kit's)
+    navlab sweep ch04 --budget full --seeds 0-2 --n-jobs 2 [--backend ray --address auto] [--set key=value]
+    navlab report --budget smoke --out results/report
     navlab course build --out course/_build
 
-Errors (unknown experiment, unknown budget, bad seeds) exit with status 2 and one clear line.
+Errors (unknown experiment, unknown budget, bad seeds, an output path that cannot be written)
+exit with status 2 and one clear line.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import inspect
 import shlex
 import sys
@@ -20,32 +22,56 @@ from pathlib import Path
 from typing import Sequence
 
 from navlab.budget import BUDGETS, BudgetError, resolve_budget
-from navlab.experiments.base import available, get, parse_seeds
+from navlab.experiments.base import Experiment, available, get, parse_seed_list, parse_seeds, run_experiment
+from navlab.fileio import OutputPathError, ensure_writable_dir
+from navlab.pretrained import PretrainedBudgetError
+
+
+def default_out(exp_name: str, budget: str) -> Path:
+    """Where ``navlab run`` writes by default, and where ``navlab report`` looks: ``results/<name>/<budget>``."""
+    return Path("results") / exp_name / budget
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="navlab", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the experiments")
-    for name, help_ in (("run", "run an experiment, write its CSV tables and PNG figures"),
+    budget_help = f"one of {', '.join(BUDGETS)} (default: $NAVLAB_BUDGET or quick)"
+    for name, help_ in (("run", "run an experiment, write its CSV tables, PNG figures and claims.csv"),
                         ("train", "train an experiment's pretrained agents")):
         s = sub.add_parser(name, help=help_)
         s.add_argument("experiment", help="experiment name, see `navlab list`")
-        s.add_argument("--budget", default=None,
-                       help=f"one of {', '.join(BUDGETS)} (default: $NAVLAB_BUDGET or quick)")
+        s.add_argument("--budget", default=None, help=budget_help)
         s.add_argument("--seed", "--seeds", dest="seeds", default=None,
                        help="seeds: '0', '0,1,2' or '0-9' (default: the experiment's own)")
-        s.add_argument("--out", default=None, help="output folder")
         s.add_argument("--no-progress", action="store_true", help="hide progress bars")
         if name == "run":
+            s.add_argument("--out", default=None, help="output folder (default: results/<experiment>/<budget>)")
             s.add_argument("--n-jobs", type=int, default=None,
                            help="worker processes, for experiments that support them (ch04)")
-    sw = sub.add_parser("sweep", help="run an experiment's resumable sweep (one result file per run)",
-                        description="Options after the experiment name go to its sweep module, e.g. "
-                                    "--budget full --seeds 0-2 --backend ray --address auto --n-jobs 2 "
-                                    "(see `navlab sweep ch04 --help`).")
-    sw.add_argument("experiment", help="an experiment with a sweep module (ch04)")
-    sw.add_argument("rest", nargs=argparse.REMAINDER, help="passed on to the sweep")
+        else:
+            s.add_argument("--ship", action="store_true",
+                           help="write into the kit's shipped agents, data/pretrained/<experiment>/ "
+                                "(default: your own folder, results/pretrained/<experiment>/)")
+            s.add_argument("--force", action="store_true",
+                           help="allow replacing an agent trained at a larger budget")
+    sw = sub.add_parser("sweep", help="run an experiment's resumable sweep (one result file per run)")
+    sw.add_argument("experiment", help="an experiment with a sweep (see `navlab list`: marked [sweep])")
+    sw.add_argument("--budget", default=None, help=budget_help)
+    sw.add_argument("--seed", "--seeds", dest="seeds", default="0", help="'0', '0,1,2' or '0-4'")
+    sw.add_argument("--out", default=None, help="folder of result files (default: results/<experiment>_sweep/<budget>)")
+    sw.add_argument("--backend", default="joblib", choices=("joblib", "ray"))
+    sw.add_argument("--address", default=None, help="ray cluster address, e.g. 'auto' or 'ray://host:10001'")
+    sw.add_argument("--n-jobs", type=int, default=1, help="joblib worker processes")
+    sw.add_argument("--set", dest="options", action="append", default=[], metavar="KEY=VALUE",
+                    help="a chapter-specific sweep option (repeatable); `navlab list` shows them")
+    sw.add_argument("--no-progress", action="store_true")
+    rp = sub.add_parser("report", help="one HTML + Markdown page: what reproduces, chapter by chapter")
+    rp.add_argument("--budget", default=None, help=budget_help)
+    rp.add_argument("--out", default="results/report", help="output folder (default: results/report)")
+    rp.add_argument("--results", default="results", help="where run results are reused from (default: results)")
+    rp.add_argument("--only", default=None, help="comma-separated chapters (default: all registered)")
+    rp.add_argument("--no-progress", action="store_true")
     co = sub.add_parser("course", help="build, grade or check the course's assignments (needs navlab[course])",
                         description="Passed on to `python -m navlab.course`: build [names] [--out DIR], "
                                     "grade SUBMISSION --assignment NAME, check NAME.")
@@ -53,61 +79,103 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _error(msg: str) -> int:
+    print(f"navlab: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _list() -> int:
+    for name, exp in available().items():
+        marks = "".join(f"  [{m}]" for m, on in (("train", exp.train), ("sweep", exp.sweep)) if on)
+        print(f"{name}  {exp.title}{marks}")
+        if exp.sweep is not None and exp.sweep.options:
+            for key, help_ in exp.sweep.options.items():
+                print(f"      --set {key}=...  {help_}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "list":
-            for name, exp in available().items():
-                extra = "  [train]" if exp.train else ""
-                print(f"{name}  {exp.title}{extra}")
-            return 0
-        if args.command == "sweep":
-            return _sweep(args.experiment, args.rest)
+            return _list()
         if args.command == "course":
             from navlab.course import main as course_main
 
             return int(course_main(list(args.rest)) or 0)
+        if args.command == "report":
+            return _report(args)
         exp = get(args.experiment)
         budget = resolve_budget(args.budget)
+        if args.command == "sweep":
+            return _sweep(exp, budget, args)
         seeds = parse_seeds(args.seeds, budget, exp)
-    except (KeyError, BudgetError, ValueError) as err:
-        msg = err.args[0] if isinstance(err, KeyError) else str(err)
-        print(f"navlab: error: {msg}", file=sys.stderr)
-        return 2
-    progress = not args.no_progress
-    if args.command == "run":
-        out = Path(args.out or f"results/{exp.name}")
-        print(f"navlab: running {exp.name} at budget {budget!r} over seeds {seeds}")
-        kwargs = {}
-        if args.n_jobs is not None:
-            if "n_jobs" not in inspect.signature(exp.run).parameters:
-                print(f"navlab: error: experiment {exp.name!r} does not take --n-jobs", file=sys.stderr)
-                return 2
-            kwargs["n_jobs"] = args.n_jobs
-        result = exp.run(budget=budget, seeds=seeds, progress=progress, **kwargs)
-        for path in result.save(out):
-            print(f"wrote {path}")
-        return 0
-    # train
+        if args.command == "run":
+            return _run(exp, budget, seeds, args)
+        return _train(exp, budget, seeds, args, argv)
+    except (KeyError, BudgetError, ValueError, OutputPathError, PretrainedBudgetError) as err:
+        return _error(err.args[0] if isinstance(err, KeyError) else str(err))
+
+
+def _run(exp: Experiment, budget: str, seeds: list[int], args: argparse.Namespace) -> int:
+    out = Path(args.out) if args.out else default_out(exp.name, budget)
+    ensure_writable_dir(out)  # a bad --out fails before any training, in one line
+    kwargs = {}
+    if args.n_jobs is not None:
+        if "n_jobs" not in inspect.signature(exp.run).parameters:
+            return _error(f"experiment {exp.name!r} does not take --n-jobs")
+        kwargs["n_jobs"] = args.n_jobs
+    print(f"navlab: running {exp.name} at budget {budget!r} over seeds {seeds}")
+    result = run_experiment(exp, budget, seeds, progress=not args.no_progress, **kwargs)
+    for path in result.save(out):
+        print(f"wrote {path}")
+    print(f"navlab: {exp.name} took {result.seconds:.1f} s")
+    return 0
+
+
+def _train(exp: Experiment, budget: str, seeds: list[int], args: argparse.Namespace,
+           argv: Sequence[str] | None) -> int:
     if exp.train is None:
-        print(f"navlab: error: experiment {exp.name!r} has no pretrained agents to train", file=sys.stderr)
-        return 2
+        return _error(f"experiment {exp.name!r} has no pretrained agents to train")
     command = "navlab " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
-    out_dir = Path(args.out) if args.out else None
-    print(f"navlab: training {exp.name} at budget {budget!r}, seeds {seeds}")
-    for path in exp.train(budget=budget, seeds=seeds, out_dir=out_dir, progress=progress, command=command):
+    where = "data/pretrained" if args.ship else "results/pretrained"
+    print(f"navlab: training {exp.name} at budget {budget!r}, seeds {seeds}, into {where}/{exp.name}")
+    for path in exp.train(budget=budget, seeds=seeds, progress=not args.no_progress, command=command,
+                          ship=args.ship, force=args.force):
         print(f"wrote {path}")
     return 0
 
 
-def _sweep(experiment: str, rest: Sequence[str]) -> int:
-    """Hand over to ``navlab.experiments.<experiment>_sweep.main(rest)``."""
-    get(experiment)  # a clear error for an unknown experiment
-    try:
-        module = importlib.import_module(f"navlab.experiments.{experiment}_sweep")
-    except ModuleNotFoundError:
-        raise KeyError(f"experiment {experiment!r} has no sweep") from None
-    return int(module.main(list(rest)) or 0)
+def _sweep(exp: Experiment, budget: str, args: argparse.Namespace) -> int:
+    from navlab.sweep import parse_options, run_sweep
+
+    if exp.sweep is None:
+        return _error(f"experiment {exp.name!r} has no sweep")
+    seeds = parse_seed_list(args.seeds)
+    options = parse_options(args.options, exp.sweep.options)
+    runs = exp.sweep.runs(budget, seeds, options)
+    out = Path(args.out) if args.out else Path("results") / f"{exp.name}_sweep" / budget
+    ensure_writable_dir(out)
+    paths = run_sweep(runs, exp.sweep.run_one, out, backend=args.backend, n_jobs=args.n_jobs,
+                      address=args.address, progress=not args.no_progress, desc=f"{exp.name} sweep")
+    print(f"navlab: {len(paths)} result files in {out}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from navlab.report import build_report
+
+    budget = resolve_budget(args.budget)
+    only = [s.strip() for s in args.only.split(",")] if args.only else None
+    if only:
+        for name in only:
+            get(name)
+    ensure_writable_dir(args.out)
+    paths = build_report(budget=budget, out=args.out, results=args.results, only=only,
+                         progress=not args.no_progress)
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -129,3 +129,30 @@ def pet(
     if x2 <= e1:
         return float(e1 - x2)
     return 0.0
+
+
+def spl(success: Sequence[float], shortest: Sequence[float], path: Sequence[float]) -> float:
+    """Success weighted by Path Length: ``SPL = (1/N) Σ s_i · l_i / max(l_i, p_i)``.
+
+    Args:
+        success: ``s_i`` in {0, 1} (bool or 0/1), shape ``(N,)``.
+        shortest: ``l_i``, the ideal shortest path length (m, > 0), shape ``(N,)``.
+        path: ``p_i``, the length actually flown (m, >= 0), shape ``(N,)``.
+
+    Returns:
+        SPL in [0, 1]; NaN for no episodes.
+    """
+    s = np.asarray(success, dtype=float).ravel()
+    l_ = np.asarray(shortest, dtype=float).ravel()
+    p = np.asarray(path, dtype=float).ravel()
+    if not (s.shape == l_.shape == p.shape):
+        raise ValueError(f"spl: success, shortest and path must have equal lengths, got {s.size}, {l_.size}, {p.size}")
+    if s.size == 0:
+        return float("nan")
+    if not np.all((s == 0) | (s == 1)):
+        raise ValueError("spl: success values must be 0/1 (or booleans)")
+    if np.any(~np.isfinite(l_)) or np.any(l_ <= 0):
+        raise ValueError("spl: shortest path lengths must be finite and > 0 m")
+    if np.any(~np.isfinite(p)) or np.any(p < 0):
+        raise ValueError("spl: path lengths must be finite and >= 0 m")
+    return float(np.mean(s * l_ / np.maximum(l_, p)))

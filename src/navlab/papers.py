@@ -32,6 +32,37 @@ def studies() -> list[str]:
     return sorted(p.name for p in data_path("paper_tables").iterdir() if p.is_dir())
 
 
+CITATION_KEYS = ("title", "authors", "venue", "year", "doi", "file")
+
+
+def citation(study: str) -> dict:
+    """The study's full citation from ``data/paper_tables/<study>/citation.json``.
+
+    Keys: ``title``, ``authors`` (list; empty when the paper's text names none), ``venue``, ``year``
+    (or ``None``), ``doi`` (or ``None``), ``file`` (its full text in the shared papers folder) and
+    ``note`` (what the text we have does not give).
+    """
+    import json
+
+    path = _study_dir(study) / "citation.json"
+    if not path.exists():
+        raise FileNotFoundError(f"study {study!r} has no citation.json in {path.parent}")
+    data = json.loads(path.read_text())
+    missing = [k for k in CITATION_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{path} lacks the keys {', '.join(missing)}")
+    return data
+
+
+def citation_text(study: str) -> str:
+    """One line: ``Authors (year). *Title*. Venue. doi:...`` with what the paper does not give said so."""
+    c = citation(study)
+    authors = ", ".join(c["authors"]) if c["authors"] else "authors not named in the text"
+    year = c["year"] if c["year"] is not None else "year not given"
+    doi = f" doi:{c['doi']}" if c["doi"] else ""
+    return f"{authors} ({year}). {c['title']}. {c['venue']}.{doi}"
+
+
 def sources(study: str) -> pd.DataFrame:
     """The sources file of ``study``: one row per table with paper, table number and caption."""
     frame = pd.read_csv(_study_dir(study) / "sources.csv", dtype=str).fillna("")

@@ -1,63 +1,79 @@
-"""Pretrained agents shipped in ``data/pretrained/<chapter>/``.
+"""The pretrained-agent store every chapter uses: naming, saving, listing, loading, get-or-train.
 
-Each agent is two files: ``<name>.zip`` (a Stable-Baselines3 model, saved without its replay
-buffer) and ``<name>.json``, its record:
+Two sets of agents exist per chapter:
 
-``command``      the project command that produced it (``navlab train ch03 --seed 0 ...``);
+* **shipped** — ``data/pretrained/<chapter>/``, committed with the kit, produced by
+  ``navlab train <chapter> --ship``. Only an explicit ``ship=True`` writes here, so a quick
+  experiment can never replace the agents every notebook shows.
+* **user-trained** — ``results/pretrained/<chapter>/`` (git-ignored; ``$NAVLAB_USER_PRETRAINED``
+  overrides the root), where ``navlab train <chapter>`` writes by default.
+
+Loaders look in the user folder first and fall back to the shipped one, agent by agent, and every
+record says which set it came from (``record.source``); :func:`describe_set` gives the one line a
+notebook prints.
+
+Each agent is two files: ``<name>.zip`` (a Stable-Baselines3 model, saved without its replay or
+rollout buffer) and ``<name>.json``, its record:
+
+``command``          the project command that produced it (``navlab train ch03 --seed 0 ...``);
 ``seed``, ``budget``;
-``algorithm``    the SB3 class name;
-``env_params``   the env parameters it was trained on (JSON);
-``extra``        anything else the chapter records (training time, scores).
+``algorithm``        the class name; ``algorithm_path`` its import path (``module:Class``), so an SB3
+                     subclass of the kit's (a two-rate DDPG, SaferSAC) is re-imported on load;
+``env_params``       the env parameters it was trained on (JSON);
+``extra``            anything else the chapter records (training time, evaluation history, and
+                     ``quality_floor`` = ``{"metric", "min", "episodes"}``, the floor a test holds
+                     every shipped agent to).
 
 :func:`load_pretrained` compares the record's ``env_params`` with the parameters the current code
-would build the env with, and refuses a mismatch with a message listing each difference, so a
-change to an env can never silently run old agents on a new problem.
+would build the env with and refuses a mismatch with a message listing each difference, so a change
+to an env can never silently run old agents on a new problem. :func:`save_pretrained` refuses to
+replace an agent trained at a larger budget with one of a smaller budget unless ``force=True``.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
-import tempfile
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
-from navlab.paths import data_path
+from navlab.budget import BUDGETS
+from navlab.fileio import atomic_path, atomic_write_text, to_jsonable
+from navlab.paths import REPO_ROOT, data_path
+
+SOURCES = ("user", "shipped")
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 
 
 class PretrainedMismatchError(ValueError):
     """A pretrained agent was trained on env parameters that differ from the current ones."""
 
 
+class PretrainedBudgetError(ValueError):
+    """Saving would replace an agent of a larger budget with one of a smaller budget."""
+
+
 @dataclass(frozen=True)
 class PretrainedRecord:
+    """The JSON record beside one agent, plus where it was found."""
+
     name: str
     path: Path
     command: str
     seed: int
     budget: str
     algorithm: str
+    algorithm_path: str
     env_params: dict[str, Any]
     extra: dict[str, Any]
+    source: str
 
 
 def _normalise(value: Any) -> Any:
-    """JSON round trip: tuples become lists, numpy scalars plain numbers."""
-    return json.loads(json.dumps(value, default=_json_default))
-
-
-def _json_default(obj: Any) -> Any:
-    try:
-        import numpy as np
-
-        if isinstance(obj, np.generic):
-            return obj.item()
-        if isinstance(obj, np.ndarray):
-            return obj.tolist()
-    except ImportError:  # pragma: no cover
-        pass
-    raise TypeError(f"cannot record {type(obj).__name__} in a pretrained record")
+    return to_jsonable(value)
 
 
 def diff_params(recorded: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "") -> list[str]:
@@ -76,91 +92,231 @@ def diff_params(recorded: Mapping[str, Any], current: Mapping[str, Any], prefix:
     return out
 
 
-def pretrained_dir(chapter: str) -> Path:
+def agent_name(*parts: Any) -> str:
+    """An agent's file name from its parts: ``agent_name("dqn", "w050-050", "seed0") == "dqn_w050-050_seed0"``."""
+    name = "_".join(str(p) for p in parts if str(p) != "")
+    if not _NAME.match(name):
+        raise ValueError(f"agent name {name!r} may hold only letters, digits, '_', '.' and '-'")
+    return name
+
+
+def shipped_dir(chapter: str) -> Path:
+    """``data/pretrained/<chapter>/``: the agents that ship with the kit."""
     return data_path("pretrained", chapter)
 
 
-def save_pretrained(
-    model: Any,
-    path: str | Path,
-    *,
-    command: str,
-    seed: int,
-    budget: str,
-    env_params: Mapping[str, Any],
-    extra: Mapping[str, Any] | None = None,
-) -> Path:
-    """Save an SB3 ``model`` to ``path`` (``.zip``) with its record beside it (``.json``).
-
-    Both files are written under temporary names and renamed at the end.
-    """
-    path = Path(path).with_suffix(".zip")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    record = {
-        "command": command,
-        "seed": int(seed),
-        "budget": budget,
-        "algorithm": type(model).__name__,
-        "env_params": _normalise(dict(env_params)),
-        "extra": _normalise(dict(extra or {})),
-    }
-    fd, tmp_zip = tempfile.mkstemp(dir=path.parent, suffix=".zip")
-    os.close(fd)
-    try:
-        model.save(tmp_zip, exclude=["replay_buffer", "rollout_buffer"])
-        tmp_json = path.with_suffix(".json.tmp")
-        tmp_json.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-        os.replace(tmp_zip, path)
-        os.replace(tmp_json, path.with_suffix(".json"))
-    finally:
-        if os.path.exists(tmp_zip):
-            os.remove(tmp_zip)
-    return path
+def user_dir(chapter: str) -> Path:
+    """``results/pretrained/<chapter>/`` (or ``$NAVLAB_USER_PRETRAINED/<chapter>``): the user's own agents."""
+    root = os.environ.get("NAVLAB_USER_PRETRAINED")
+    return (Path(root) if root else REPO_ROOT / "results" / "pretrained") / chapter
 
 
-def read_record(path: str | Path) -> PretrainedRecord:
+# kept for callers that want the shipped folder by its old name
+pretrained_dir = shipped_dir
+
+
+def _folder(chapter: str, source: str) -> Path:
+    if source not in SOURCES:
+        raise ValueError(f"source must be one of {', '.join(SOURCES)}, got {source!r}")
+    return user_dir(chapter) if source == "user" else shipped_dir(chapter)
+
+
+def read_record(path: str | Path, source: str = "shipped") -> PretrainedRecord:
     """The record of the agent at ``path`` (``.zip`` or ``.json``)."""
     path = Path(path)
     meta = json.loads(path.with_suffix(".json").read_text())
+    algorithm = meta["algorithm"]
     return PretrainedRecord(
         name=path.stem,
         path=path.with_suffix(".zip"),
         command=meta["command"],
         seed=int(meta["seed"]),
         budget=meta["budget"],
-        algorithm=meta["algorithm"],
+        algorithm=algorithm,
+        algorithm_path=meta.get("algorithm_path", f"stable_baselines3:{algorithm}"),
         env_params=meta["env_params"],
         extra=meta.get("extra", {}),
+        source=source,
     )
 
 
-def list_pretrained(chapter: str) -> list[PretrainedRecord]:
-    """All agents shipped for ``chapter``, sorted by name."""
-    folder = pretrained_dir(chapter)
+def _records_in(folder: Path, source: str) -> dict[str, PretrainedRecord]:
     if not folder.is_dir():
-        return []
-    return [read_record(p) for p in sorted(folder.glob("*.json"))]
+        return {}
+    return {p.stem: read_record(p, source) for p in sorted(folder.glob("*.json")) if p.with_suffix(".zip").exists()}
 
 
-def load_pretrained(path: str | Path, current_env_params: Mapping[str, Any], env: Any | None = None) -> Any:
-    """Load the SB3 agent at ``path`` after checking its env parameters.
+def list_pretrained(chapter: str, source: str = "any") -> list[PretrainedRecord]:
+    """The agents of ``chapter``, sorted by name.
+
+    ``source="any"`` (default) merges both sets, a user-trained agent hiding the shipped one of the
+    same name; ``"user"`` or ``"shipped"`` lists one set.
+    """
+    if source == "any":
+        merged = _records_in(shipped_dir(chapter), "shipped")
+        merged.update(_records_in(user_dir(chapter), "user"))
+        return [merged[k] for k in sorted(merged)]
+    recs = _records_in(_folder(chapter, source), source)
+    return [recs[k] for k in sorted(recs)]
+
+
+def find_pretrained(chapter: str, name: str, source: str = "any") -> PretrainedRecord | None:
+    """The record of agent ``name`` (user-trained first, else shipped), or ``None``."""
+    sources = ("user", "shipped") if source == "any" else (source,)
+    for src in sources:
+        path = _folder(chapter, src) / f"{name}.json"
+        if path.exists() and path.with_suffix(".zip").exists():
+            return read_record(path, src)
+    return None
+
+
+def describe_set(chapter: str) -> str:
+    """One line saying which agents a notebook uses: how many user-trained, how many shipped."""
+    recs = list_pretrained(chapter)
+    if not recs:
+        return f"{chapter}: no pretrained agents (train them with `navlab train {chapter}`)"
+    user = [r for r in recs if r.source == "user"]
+    shipped = [r for r in recs if r.source == "shipped"]
+    budgets = sorted({r.budget for r in recs}, key=BUDGETS.index)
+    parts = []
+    if user:
+        parts.append(f"{len(user)} user-trained from {_rel(user_dir(chapter))}")
+    if shipped:
+        parts.append(f"{len(shipped)} shipped from {_rel(shipped_dir(chapter))}")
+    return f"{chapter} agents: " + " + ".join(parts) + f" (budgets: {', '.join(budgets)})"
+
+
+def _rel(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _algorithm_path(model: Any) -> str:
+    cls = type(model)
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def _import_algorithm(path: str) -> type:
+    module, _, qual = path.partition(":")
+    obj: Any = importlib.import_module(module)
+    for part in qual.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def save_pretrained(
+    model: Any,
+    chapter: str,
+    name: str,
+    *,
+    command: str,
+    seed: int,
+    budget: str,
+    env_params: Mapping[str, Any],
+    extra: Mapping[str, Any] | None = None,
+    ship: bool = False,
+    force: bool = False,
+) -> Path:
+    """Save an SB3 ``model`` as agent ``name`` of ``chapter`` with its record; returns the ``.zip`` path.
 
     Args:
-        path: the agent's ``.zip`` (or ``.json``).
-        current_env_params: the parameters the current code builds the env with.
-        env: optional env to attach to the model.
+        ship: write into the shipped folder ``data/pretrained/<chapter>/`` instead of the user folder.
+        force: allow replacing an agent trained at a larger budget.
 
     Raises:
-        PretrainedMismatchError: listing each parameter that differs.
+        PretrainedBudgetError: an agent of the same name and a larger budget is in the way.
     """
-    import stable_baselines3
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    agent_name(name)  # validates
+    folder = _folder(chapter, "shipped" if ship else "user")
+    path = folder / f"{name}.zip"
+    if path.with_suffix(".json").exists() and not force:
+        old = read_record(path)
+        if BUDGETS.index(old.budget) > BUDGETS.index(budget):
+            raise PretrainedBudgetError(
+                f"refusing to replace {_rel(path)} (trained at budget {old.budget!r}) with a "
+                f"{budget!r}-budget agent; pass force=True (navlab train ... --force) if you mean it"
+            )
+    record = {
+        "command": command,
+        "seed": int(seed),
+        "budget": budget,
+        "algorithm": type(model).__name__,
+        "algorithm_path": _algorithm_path(model),
+        "env_params": _normalise(dict(env_params)),
+        "extra": _normalise(dict(extra or {})),
+    }
+    with atomic_path(path) as tmp:
+        # SB3 appends ".zip" to a name without that suffix: save under it, then take its place
+        tmp_zip = tmp.with_suffix(".zip")
+        try:
+            model.save(str(tmp_zip), exclude=["replay_buffer", "rollout_buffer"])
+            os.replace(tmp_zip, tmp)
+        finally:
+            if tmp_zip.exists():
+                tmp_zip.unlink()
+    atomic_write_text(path.with_suffix(".json"), json.dumps(record, indent=2, sort_keys=True) + "\n")
+    return path
 
-    record = read_record(path)
+
+def load_record_model(record: PretrainedRecord, current_env_params: Mapping[str, Any], env: Any | None = None) -> Any:
+    """Load the model behind ``record`` after checking its env parameters."""
     diffs = diff_params(record.env_params, _normalise(dict(current_env_params)))
     if diffs:
         raise PretrainedMismatchError(
-            f"pretrained agent {record.name!r} was trained on other env parameters than the "
-            "current code uses:\n  " + "\n  ".join(diffs) + f"\nretrain it with: {record.command}"
+            f"pretrained agent {record.name!r} ({record.source}) was trained on other env parameters "
+            "than the current code uses:\n  " + "\n  ".join(diffs) + f"\nretrain it with: {record.command}"
         )
-    cls = getattr(stable_baselines3, record.algorithm)
+    cls = _import_algorithm(record.algorithm_path)
     return cls.load(record.path, env=env, device="cpu")
+
+
+def load_pretrained(chapter: str, name: str, current_env_params: Mapping[str, Any], env: Any | None = None,
+                    source: str = "any") -> Any:
+    """Load agent ``name`` of ``chapter`` (user-trained first, else shipped) after checking its env parameters.
+
+    Raises:
+        FileNotFoundError: no such agent in either set (the message says how to train it).
+        PretrainedMismatchError: listing each parameter that differs.
+    """
+    record = find_pretrained(chapter, name, source)
+    if record is None:
+        raise FileNotFoundError(
+            f"no pretrained agent {name!r} for {chapter} in {_rel(user_dir(chapter))} or "
+            f"{_rel(shipped_dir(chapter))}; train it with `navlab train {chapter}`"
+        )
+    return load_record_model(record, current_env_params, env=env)
+
+
+def get_or_train(
+    chapter: str,
+    name: str,
+    *,
+    env_params: Mapping[str, Any],
+    train_fn: Callable[[], tuple[Any, Mapping[str, Any]]],
+    budget: str,
+    seed: int,
+    command: str,
+    env: Any | None = None,
+    ship: bool = False,
+    retrain: bool = False,
+) -> tuple[Any, PretrainedRecord]:
+    """The agent ``name``: loaded when a matching one exists at ``budget`` or larger, else trained and saved.
+
+    Args:
+        train_fn: ``() -> (model, extra)``; called only when no usable agent exists (or ``retrain``).
+        ship: save a newly trained agent into the shipped folder.
+    Returns:
+        ``(model, record)``.
+    """
+    record = None if retrain else find_pretrained(chapter, name)
+    if record is not None and BUDGETS.index(record.budget) >= BUDGETS.index(budget) \
+            and not diff_params(record.env_params, _normalise(dict(env_params))):
+        return load_record_model(record, env_params, env=env), record
+    model, extra = train_fn()
+    path = save_pretrained(model, chapter, name, command=command, seed=seed, budget=budget,
+                           env_params=env_params, extra=extra, ship=ship, force=retrain)
+    return model, read_record(path, "shipped" if ship else "user")

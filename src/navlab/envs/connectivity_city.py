@@ -35,18 +35,24 @@ Choices the thesis leaves open, and what this env does:
   y1/H, height/(1.5·UAV altitude) (a fixed-size summary: always 3 slots, unused slots zero); and the
   current normalised SINR s. The altitude is constant and therefore left out.
 * **ω range.** ω1 ∈ (0, 1] (the goal must attract), ω2 ∈ [0, 1]; default ω1 = ω2 = 0.5.
+
+Registered as ``gymnasium.make("navlab/ConnectivityCity-v0")`` (discrete, for DQN) and
+``"navlab/ConnectivityCityContinuous-v0"`` (continuous, for A2C); other arguments as keywords.
+``step()`` before ``reset()`` raises ``RuntimeError``; ``render()`` before ``reset()`` draws the
+scene without a path.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from navlab.envs import _validate as check
 from navlab.envs.radio import BaseStation, Building, Scene, heatmap, radio_map, segment_hits_boxes
 
 START_POINTS: tuple[tuple[float, float], ...] = ((0.0, 0.0), (70.0, 0.0), (200.0, 0.0))  # Table 5.1
@@ -100,14 +106,18 @@ class CityConfig:
     out_of_area_penalty: float = -10.0
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.omega1 <= 1.0):
+        if not (check._is_real(self.omega1) and 0.0 < self.omega1 <= 1.0):
             raise ValueError(f"omega1 (ω1, weight of the progress term) must be in (0, 1], got {self.omega1!r}")
-        if not (0.0 <= self.omega2 <= 1.0):
+        if not (check._is_real(self.omega2) and 0.0 <= self.omega2 <= 1.0):
             raise ValueError(f"omega2 (ω2, weight of the SINR term) must be in [0, 1], got {self.omega2!r}")
-        if self.step_length <= 0 or self.max_steps < 1:
-            raise ValueError("step_length must be positive and max_steps at least 1")
+        check.set_field(self, "step_length",
+                        check.number("CityConfig", "step_length", self.step_length, low=0.0, low_open=True))
+        check.set_field(self, "max_steps", check.integer("CityConfig", "max_steps", self.max_steps, low=1))
+        for f in fields(self):
+            if f.name != "max_steps":  # plain floats in the record
+                check.set_field(self, f.name, check.number("CityConfig", f.name, getattr(self, f.name)))
         if not self.sinr_hi_db > self.sinr_lo_db:
-            raise ValueError("sinr_hi_db must exceed sinr_lo_db")
+            raise ValueError(f"CityConfig.sinr_hi_db ({self.sinr_hi_db!r}) must exceed sinr_lo_db ({self.sinr_lo_db!r})")
 
 
 class ConnectivityCity(gym.Env):
@@ -122,8 +132,12 @@ class ConnectivityCity(gym.Env):
         config: other parameters (:class:`CityConfig`); ``omega`` overrides its weights.
         render_mode: ``None`` or ``"rgb_array"``.
 
-    Observation: ``Box(0, 1, (20,), float32)``, see the module doc. Info: ``sinr_db``, ``serving``,
-    ``position`` (m), ``distance_flown`` (m), ``collisions``, ``reached_goal``.
+    Spaces: ``action_space`` is ``Discrete(8)`` (Table 4.1) or ``Box(-1, 1, (2,), float32)``;
+    ``observation_space`` is ``Box(0, 1, (20,), float32)``, see the module doc. Info: ``sinr_db``,
+    ``serving``, ``position`` (m), ``distance_flown`` (m), ``collisions``, ``reached_goal``.
+    Reward: Eq. 6 as the module doc explains. Episode end: terminated at the goal disc or on leaving
+    the area; truncated after ``config.max_steps`` steps. ``step()`` raises ``ValueError`` for an
+    action outside the action space (NaN, wrong shape, out of range, a float for ``Discrete``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -143,15 +157,18 @@ class ConnectivityCity(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.action_mode = action_mode
         self.render_mode = render_mode
+        if scene is not None and not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a navlab.envs.radio.Scene, got {type(scene).__name__}")
+        if config is not None and not isinstance(config, CityConfig):
+            raise TypeError(f"config must be a CityConfig, got {type(config).__name__}")
         self.scene = scene if scene is not None else default_scene()
         if len(self.scene.buildings) > MAX_BUILDINGS:
             raise ValueError(f"the state has room for {MAX_BUILDINGS} buildings, the scene has "
                              f"{len(self.scene.buildings)}")
         cfg = config or CityConfig()
         if omega is not None:
-            if len(omega) != 2:
-                raise ValueError(f"omega must be a pair (ω1, ω2), got {omega!r}")
-            cfg = replace(cfg, omega1=float(omega[0]), omega2=float(omega[1]))
+            w1, w2 = check.sequence("ConnectivityCity", "omega (the pair ω1, ω2)", omega, 2)
+            cfg = replace(cfg, omega1=w1, omega2=w2)  # CityConfig checks each weight
         self.config = cfg
         self.start_index = self._parse_start(start)
         self.goal = np.asarray(GOAL, dtype=float)
@@ -169,6 +186,7 @@ class ConnectivityCity(gym.Env):
         self.path: list[np.ndarray] = []
         self.sinr_trace: list[float] = []
         self._steps = 0
+        self._started = False
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -199,13 +217,16 @@ class ConnectivityCity(gym.Env):
         return out
 
     def params(self) -> dict:
-        """The parameters that define the task (JSON-able; recorded with pretrained agents)."""
-        c = self.config
+        """The parameters that define the task (JSON-able; recorded with pretrained agents).
+
+        ``config`` holds every field of :class:`CityConfig` and ``scene`` every field of the
+        :class:`~navlab.envs.radio.Scene` (:meth:`Scene.to_params`), so a new field is recorded.
+        """
         return {
             "env": "ConnectivityCity",
             "action_mode": self.action_mode,
             "scene": self.scene.to_params(),
-            "config": {k: getattr(c, k) for k in c.__dataclass_fields__},
+            "config": asdict(self.config),
             "starts": [list(p) for p in START_POINTS],
             "goal": list(GOAL),
             "goal_radius": GOAL_RADIUS,
@@ -250,22 +271,21 @@ class ConnectivityCity(gym.Env):
         self._reached = False
         self.path = [self.pos.copy()]
         self.sinr_trace = [self._sinr]
+        self._started = True
         return self._obs(), self._info()
 
     def heading(self, action: Any) -> np.ndarray:
         """Unit direction (2,) of ``action`` in the current action mode."""
         if self.action_mode == "discrete":
-            a = int(np.asarray(action).item())
-            if not 0 <= a < 8:
-                raise ValueError(f"discrete action must be 0..7 (Table 4.1), got {action!r}")
+            a = check.discrete_action(self.action_space, action, "discrete action, Table 4.1 (0..7)")
             return self._dirs[a]
-        a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
-        if a.shape != (2,):
-            raise ValueError(f"continuous action must be [x, y], got shape {np.shape(action)}")
+        a = check.box_action(self.action_space, action)  # continuous action [x, y] in [-1, 1]^2
         ang = math.atan2(a[1], a[0])
         return np.array([math.cos(ang), math.sin(ang)])
 
     def step(self, action: Any):
+        if not self._started:
+            raise RuntimeError("call reset() before step(): the UAV has no start point yet")
         c = self.config
         move = c.step_length * self.heading(action)
         new = self.pos + move
@@ -312,14 +332,10 @@ class ConnectivityCity(gym.Env):
         return self._heat
 
     def render(self):
+        """An ``(H, W, 3)`` uint8 frame: heat map, scene and the path so far (``None`` unless
+        ``render_mode="rgb_array"``). Before ``reset()`` it shows the scene without a path."""
         if self.render_mode != "rgb_array":
             return None
-        from matplotlib.figure import Figure
+        from navlab.envs.connectivity_city_draw import render_frame  # matplotlib only when drawing
 
-        from navlab.plotting import figure_to_rgb
-        from navlab.plotting.ch03 import draw_scene
-
-        fig = Figure(figsize=(5, 5), dpi=80)
-        ax = fig.add_subplot(1, 1, 1)
-        draw_scene(ax, self.scene, heat=self.heat(), paths={"UAV": np.asarray(self.path)}, colorbar=False)
-        return figure_to_rgb(fig)
+        return render_frame(self)

@@ -13,6 +13,9 @@ replaces the step cost rather than adding to it).
 
 Observation: ``Discrete(n_rows * n_cols)``, the index ``row * n_cols + col`` of the agent's cell
 (row 0 is the top line of the map). Obstacle cells are states that are never occupied.
+
+Registered as ``gymnasium.make("navlab/GridWorld-v0", map_name="cliff_world")`` (any map in
+``data/maps/``); ``render()`` works before ``reset()`` (it draws the agent on the start cell).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from typing import Any, Sequence
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from navlab.envs import _validate as check
 
 SYMBOLS = {"S": "start", "G": "goal", "#": "obstacle", "C": "cliff", ".": "free"}
 ACTIONS = ("up", "down", "left", "right")
@@ -62,8 +67,9 @@ class GridRewards:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if not np.isfinite(value):
-                raise ValueError(f"reward {name!r} must be a finite number, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(value):
+                raise ValueError(f"reward {name!r} (GridRewards.{name}) must be a finite number, got {value!r}")
 
 
 def parse_map(text: str) -> list[str]:
@@ -118,36 +124,53 @@ class GridWorld(gym.Env):
     """A grid world from a text map (see the module docstring for symbols, actions, rewards).
 
     Args:
-        rows: the map, one string per row (validated with :func:`parse_map`).
+        rows: the map, one string per row (validated with :func:`parse_map`); ``None`` loads the
+            shipped map ``map_name``.
         rewards: the reward rules; the paper's by default.
-        max_steps: episodes are truncated after this many steps (default ``4 * n_cells``).
+        max_steps: episodes are truncated after this many steps (an integer >= 1; default
+            ``4 * n_cells``).
         render_mode: ``"rgb_array"`` or ``None``.
-        name: a label used in plots.
+        name: a label used in plots (default: ``map_name`` or ``"grid"``).
+        map_name: a map of ``data/maps/`` (``cliff_world``, ``environment_1``, ``environment_2``),
+            used when ``rows`` is ``None`` (the default then is ``cliff_world``).
+
+    Spaces: ``action_space = Discrete(4)`` (0 up, 1 down, 2 left, 3 right);
+    ``observation_space = Discrete(n_rows * n_cols)`` (the agent's cell index).
+    Reward: that of the cell entered (:class:`GridRewards`). Episode end: terminated on the goal or
+    an obstacle; truncated after ``max_steps`` steps. ``step()`` raises ``ValueError`` for anything
+    but an integer action 0..3.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
 
     def __init__(
         self,
-        rows: Sequence[str],
+        rows: Sequence[str] | None = None,
         rewards: GridRewards | None = None,
         max_steps: int | None = None,
         render_mode: str | None = None,
-        name: str = "grid",
+        name: str | None = None,
+        map_name: str | None = None,
     ):
+        if rows is None:
+            map_name = map_name or "cliff_world"
+            rows = load_map(map_name)
+        elif map_name is not None:
+            raise TypeError("give either rows or map_name, not both")
+        if isinstance(rows, str):
+            raise TypeError("rows must be a sequence of row strings; use GridWorld.from_text for a map string")
         self.rows = parse_map("\n".join(rows))
         self.n_rows, self.n_cols = len(self.rows), len(self.rows[0])
         self.rewards = rewards if rewards is not None else GridRewards()
         if not isinstance(self.rewards, GridRewards):
             raise TypeError(f"rewards must be a GridRewards, got {type(self.rewards).__name__}")
         n_cells = self.n_rows * self.n_cols
-        self.max_steps = int(max_steps) if max_steps is not None else 4 * n_cells
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {max_steps!r}")
+        self.max_steps = (check.integer("GridWorld", "max_steps", max_steps, low=1)
+                          if max_steps is not None else 4 * n_cells)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        self.name = name
+        self.name = name if name is not None else (map_name or "grid")
         self.observation_space = spaces.Discrete(n_cells)
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.start = self._find("S")
@@ -186,6 +209,11 @@ class GridWorld(gym.Env):
             if c >= 0:
                 return (r, c)
         raise MapError(f"no {symbol!r}")  # parse_map guarantees this does not happen
+
+    @property
+    def agent_cell(self) -> Cell:
+        """The agent's ``(row, col)``."""
+        return self._agent
 
     @property
     def n_states(self) -> int:
@@ -231,9 +259,7 @@ class GridWorld(gym.Env):
         return self.state_of(self._agent), {"cell": self._agent}
 
     def step(self, action):
-        a = int(action)
-        if not 0 <= a < 4:
-            raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action!r}")
+        a = check.discrete_action(self.action_space, action, "0 up, 1 down, 2 left, 3 right")
         nxt, reward, terminated, event = self.move(self._agent, a)
         if event == "cliff":  # the path shows the cliff cell, then the jump back to start
             dr, dc = MOVES[a]
@@ -249,11 +275,32 @@ class GridWorld(gym.Env):
         ``render_path`` is False) and, when ``render_q`` holds a Q-table, its values and greedy arrows."""
         if self.render_mode != "rgb_array":
             return None
-        from navlab.plotting.gridworld import figure_to_rgb, plot_grid
+        from navlab.envs.gridworld_draw import render_frame  # matplotlib only when drawing
 
-        fig = plot_grid(self, path=self.path if self.render_path else None, agent=self._agent, q=self.render_q)
-        return figure_to_rgb(fig)
+        return render_frame(self)
 
     def params(self) -> dict[str, Any]:
-        """Everything that defines this env (for records and pretrained checks)."""
+        """Everything that defines this env (for records and pretrained checks); the rewards are
+        every field of :class:`GridRewards`."""
         return {"rows": list(self.rows), "rewards": asdict(self.rewards), "max_steps": self.max_steps}
+
+
+def map_names() -> list[str]:
+    """The maps shipped in ``data/maps/`` (file stems)."""
+    from navlab.paths import data_path
+
+    return sorted(p.stem for p in Path(data_path("maps")).glob("*.txt"))
+
+
+def load_map(name: str) -> list[str]:
+    """The rows of the shipped map ``name`` (see :func:`map_names`), validated."""
+    from navlab.paths import data_path
+
+    names = map_names()
+    if name not in names:
+        raise ValueError(f"unknown map_name {name!r}; shipped maps: {', '.join(names)}")
+    path = Path(data_path("maps", f"{name}.txt"))
+    try:
+        return parse_map(path.read_text())
+    except MapError as err:
+        raise MapError(f"{path}: {err}") from None

@@ -48,10 +48,12 @@ Choices the thesis leaves open, and what this module does (each is repeated wher
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, astuple, dataclass, field, fields
 from typing import NamedTuple, Sequence
 
 import numpy as np
+
+from navlab.envs import _validate as check
 
 SINR_FLOOR_DB = -100.0
 
@@ -73,9 +75,15 @@ class Building:
     height: float
 
     def __post_init__(self) -> None:
+        for name in ("x", "y"):
+            check.set_field(self, name, check.number("Building", name, getattr(self, name)))
         for name in ("width", "depth", "height"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"building {name} must be positive, got {getattr(self, name)!r}")
+            try:
+                value = check.number("Building", name, getattr(self, name), low=0.0, low_open=True)
+            except ValueError:
+                raise ValueError(f"building {name} (Building.{name}) must be a finite number > 0 m, "
+                                 f"got {getattr(self, name)!r}") from None
+            check.set_field(self, name, value)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -91,6 +99,11 @@ class BaseStation:
     x: float
     y: float
     height: float = 20.0
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y"):
+            check.set_field(self, name, check.number("BaseStation", name, getattr(self, name)))
+        check.set_field(self, "height", check.number("BaseStation", "height", self.height, low=0.0))
 
 
 @dataclass(frozen=True)
@@ -123,14 +136,19 @@ class RadioParams:
     gain_theta_unit: str = "rad"
 
     def __post_init__(self) -> None:
-        if not 0 < self.beamwidth_deg < 180:
+        o = "RadioParams"
+        if not (check._is_real(self.beamwidth_deg) and 0 < self.beamwidth_deg < 180):
             raise ValueError(f"beamwidth_deg must be in (0, 180) degrees, got {self.beamwidth_deg!r}")
-        if self.tx_power_w <= 0 or self.noise_w <= 0:
-            raise ValueError("tx_power_w and noise_w must be positive")
-        if self.gain_theta_unit not in ("rad", "deg"):
-            raise ValueError(f"gain_theta_unit must be 'rad' or 'deg', got {self.gain_theta_unit!r}")
-        if int(self.bs_elements) != self.bs_elements or self.bs_elements < 1:
-            raise ValueError(f"bs_elements must be a positive integer, got {self.bs_elements!r}")
+        for name in ("tx_power_w", "noise_w", "los_exponent", "nlos_exponent"):
+            check.number(o, name, getattr(self, name), low=0.0, low_open=True)
+        check.number(o, "near_field_db", self.near_field_db)
+        check.choice(o, "gain_theta_unit", self.gain_theta_unit, ("rad", "deg"))
+        try:
+            check.integer(o, "bs_elements", self.bs_elements, low=1)
+        except ValueError:
+            raise ValueError(f"bs_elements must be a positive integer, got {self.bs_elements!r}") from None
+        check.set_field(self, "sector_azimuth_deg", check.numbers(o, "sector_azimuth_deg", self.sector_azimuth_deg, 3))
+        check.flag(o, "interference_sector", self.interference_sector)
 
     @property
     def theta_rad(self) -> float:
@@ -166,6 +184,16 @@ class Scene:
     def __post_init__(self) -> None:
         object.__setattr__(self, "buildings", tuple(self.buildings))
         object.__setattr__(self, "base_stations", tuple(self.base_stations))
+        for i, b in enumerate(self.buildings):
+            if not isinstance(b, Building):
+                raise TypeError(f"Scene.buildings[{i}] must be a Building, got {type(b).__name__}")
+        for k, bs in enumerate(self.base_stations):
+            if not isinstance(bs, BaseStation):
+                raise TypeError(f"Scene.base_stations[{k}] must be a BaseStation, got {type(bs).__name__}")
+        if not isinstance(self.radio, RadioParams):
+            raise TypeError(f"Scene.radio must be a RadioParams, got {type(self.radio).__name__}")
+        check.set_field(self, "size", check.numbers("Scene", "size", self.size, 2, low=0.0, low_open=True))
+        check.set_field(self, "uav_height", check.number("Scene", "uav_height", self.uav_height, low=0.0, low_open=True))
         w, h = self.size
         if not self.base_stations:
             raise ValueError("a scene needs at least one base station")
@@ -198,21 +226,20 @@ class Scene:
         return np.array([(s.x, s.y, s.height) for s in self.base_stations], dtype=float)
 
     def to_params(self) -> dict:
-        """A JSON-able description (recorded with pretrained agents)."""
-        r = self.radio
-        return {
-            "size": list(self.size),
-            "uav_height": self.uav_height,
-            "buildings": [[b.x, b.y, b.width, b.depth, b.height] for b in self.buildings],
-            "base_stations": [[s.x, s.y, s.height] for s in self.base_stations],
-            "radio": {
-                "tx_power_w": r.tx_power_w, "beamwidth_deg": r.beamwidth_deg,
-                "los_exponent": r.los_exponent, "nlos_exponent": r.nlos_exponent,
-                "near_field_db": r.near_field_db, "noise_w": r.noise_w,
-                "bs_elements": r.bs_elements, "sector_azimuth_deg": list(r.sector_azimuth_deg),
-                "interference_sector": r.interference_sector, "gain_theta_unit": r.gain_theta_unit,
-            },
-        }
+        """A JSON-able description (recorded with pretrained agents), generated from the fields:
+        every field of the scene; buildings as ``[x, y, width, depth, height]`` and BSs as
+        ``[x, y, height]`` (their fields in order); ``radio`` with every field of
+        :class:`RadioParams`."""
+        out: dict = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("buildings", "base_stations"):
+                out[f.name] = [list(astuple(item)) for item in value]
+            elif f.name == "radio":
+                out[f.name] = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(value).items()}
+            else:
+                out[f.name] = list(value) if isinstance(value, tuple) else value
+        return out
 
     def with_base_stations(self, positions: Sequence[Sequence[float]]) -> "Scene":
         """The same scene with BSs at ``positions`` ((x, y) or (x, y, z) in m)."""

@@ -34,6 +34,7 @@ from navlab.agents.classical import bfs_shortest_path
 from navlab.agents.tabular import ALGORITHMS, TabularResult
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.gridworld import GridRewards, GridWorld
+from navlab import claims as C
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.papers import side_by_side, table
 from navlab.paths import data_path
@@ -113,6 +114,7 @@ def summarise(env: GridWorld, result: TabularResult) -> dict:
         "cliff_side_cells": cliff_side_cells(env, path) if "C" in env._kind else np.nan,
         "excess_steps": length - bfs_len,
         "episodes_to_convergence": result.episodes_to_convergence(),
+        "episodes": len(result.history),
         "train_time_s": result.wall_time,
         "final_return": float(result.history["return"].tail(max(1, len(result.history) // 10)).mean()),
     }
@@ -142,50 +144,74 @@ def cliff_rows_used(path: Sequence[tuple[int, int]], env: GridWorld) -> set[int]
     return {r for r, c in path if lo < c < hi}
 
 
-def _holds(q_value: float, s_value: float, missing_is_worse: bool = False) -> str:
-    """``"yes"`` when Q-learning's value is lower, ``"no"`` when not, ``"undetermined"`` when a
-    value is missing (NaN: e.g. no greedy path reached the goal at this budget)."""
-    q_ok, s_ok = np.isfinite(q_value), np.isfinite(s_value)
-    if q_ok and s_ok:
-        return "yes" if q_value < s_value else "no"
-    if missing_is_worse and q_ok != s_ok:
-        return "yes" if q_ok else "no"
-    return "undetermined"
+MAP_LABELS = {"cliff_world": "cliff world", "environment_1": "Environment 1", "environment_2": "Environment 2"}
 
 
-def verdicts(summary: pd.DataFrame) -> pd.DataFrame:
-    """The paper's claims, checked on our own numbers (one row per claim and map).
+def _paper_values(map_name: str) -> dict[str, dict[str, float]] | None:
+    """The paper's path length and exploration time per algorithm for ``map_name`` (None: no table)."""
+    if map_name not in PAPER_TABLES:
+        return None
+    paper = table(STUDY, PAPER_TABLES[map_name]).set_index("algorithm")
+    return {a: paper.loc[a].to_dict() for a in paper.index}
 
-    ``holds`` is ``"yes"``, ``"no"`` or ``"undetermined"`` (a mean is NaN, e.g. no seed's greedy
-    path reached the goal at this budget).
+
+def claims(summary: pd.DataFrame) -> pd.DataFrame:
+    """The paper's claims judged on our per-seed numbers (schema of :mod:`navlab.claims`).
+
+    Each comparison is decided by :func:`navlab.claims.greater` over seeds, so a difference inside
+    the spread over seeds is ``undetermined``, never ``yes``. A seed whose greedy path misses the
+    goal has no path length (dropped); one that never converges counts as converging at the last
+    episode (a lower bound that favours it).
     """
     rows = []
     for m, g in summary.groupby("map", sort=False):
+        label = MAP_LABELS.get(m, m)
         by = g.groupby("algorithm")
         ql, sa = by.get_group("q_learning"), by.get_group("sarsa")
-        q_len, s_len = ql["path_length"].mean(), sa["path_length"].mean()
-        q_conv, s_conv = ql["episodes_to_convergence"].mean(), sa["episodes_to_convergence"].mean()
-        q_t, s_t = ql["train_time_s"].mean(), sa["train_time_s"].mean()
+        paper = _paper_values(m)
+        names = ("Q-learning", "SARSA")
         if g["cliff_side_cells"].notna().any():
-            q_side, s_side = ql["cliff_side_cells"], sa["cliff_side_cells"]
-            rows.append({
-                "map": m, "claim": "SARSA's greedy path keeps off the cliff edge, Q-learning's runs along it (Figs. 16-17)",
-                "holds": _holds(s_side.mean(), q_side.mean()),
-                "evidence": f"cells beside the cliff: SARSA mean {s_side.mean():.1f} (0 in {int((s_side == 0).sum())} "
-                            f"of {len(s_side)} seeds), Q-learning mean {q_side.mean():.1f}"})
-        rows += [
-            {"map": m, "claim": "Q-learning's greedy path is shorter than SARSA's",
-             "holds": _holds(q_len, s_len),
-             "evidence": f"mean path {q_len:.1f} vs {s_len:.1f} steps (BFS {g['bfs_length'].iloc[0]:.0f}); "
-                         f"goal reached {ql['reached_goal'].mean():.0%} vs {sa['reached_goal'].mean():.0%} of seeds"},
-            {"map": m, "claim": "Q-learning converges in fewer episodes",
-             "holds": _holds(q_conv, s_conv, missing_is_worse=True),
-             "evidence": f"mean episodes to convergence {q_conv:.0f} vs {s_conv:.0f} (NaN: no convergence)"},
-            {"map": m, "claim": "Q-learning trains in less time",
-             "holds": _holds(q_t, s_t),
-             "evidence": f"mean compute time {q_t:.2f} s vs {s_t:.2f} s"},
-        ]
-    return pd.DataFrame(rows)
+            rows.append(C.claim(
+                f"{label}: SARSA's greedy path keeps off the cliff edge, Q-learning's runs along it (Figs. 16-17)",
+                "SARSA takes the safe path, Q-learning the optimal one beside the cliff (Figs. 16-17)",
+                f"cells beside the cliff: Q-learning {C.fmt_spread(ql['cliff_side_cells'], '{:.1f}')}, "
+                f"SARSA {C.fmt_spread(sa['cliff_side_cells'], '{:.1f}')}",
+                C.greater(ql["cliff_side_cells"], sa["cliff_side_cells"], names=names)))
+        q_len, s_len = ql["path_length"], sa["path_length"]
+        paper_len = (f"Q-learning {paper['q_learning']['path_length']:g}, SARSA {paper['sarsa']['path_length']:g} steps"
+                     if paper else "Q-learning finds the shorter path")
+        len_decision = (C.greater(q_len, s_len, names=names, higher_is_better=False)
+                        if q_len.notna().any() and s_len.notna().any()
+                        else C.undetermined("rule: path lengths over seeds; no greedy path of one algorithm "
+                                            "reached the goal at this budget"))
+        rows.append(C.claim(
+            f"{label}: Q-learning's greedy path is shorter than SARSA's",
+            paper_len,
+            f"Q-learning {_fmt_or_none(q_len)} steps (goal {int(ql['reached_goal'].sum())}/{len(ql)} seeds), "
+            f"SARSA {_fmt_or_none(s_len)} (goal {int(sa['reached_goal'].sum())}/{len(sa)}); BFS {g['bfs_length'].iloc[0]:.0f}",
+            len_decision))
+        episodes = float(g["episodes"].iloc[0])
+        q_conv = ql["episodes_to_convergence"].fillna(episodes)
+        s_conv = sa["episodes_to_convergence"].fillna(episodes)
+        rows.append(C.claim(
+            f"{label}: Q-learning converges in fewer episodes than SARSA",
+            "Q-learning converges faster (§5.1; its own §3.7 says the opposite)",
+            f"episodes to convergence: Q-learning {C.fmt_spread(q_conv, '{:.0f}')}, SARSA {C.fmt_spread(s_conv, '{:.0f}')} "
+            f"(never converged counted as {episodes:.0f})",
+            C.greater(q_conv, s_conv, names=names, higher_is_better=False)))
+        paper_t = (f"exploration time Q-learning {paper['q_learning']['exploration_time_min']:g} min, "
+                   f"SARSA {paper['sarsa']['exploration_time_min']:g} min" if paper else "not reported")
+        rows.append(C.claim(
+            f"{label}: Q-learning needs less exploration time than SARSA",
+            paper_t,
+            f"compute time: Q-learning {C.fmt_spread(ql['train_time_s'])} s, SARSA {C.fmt_spread(sa['train_time_s'])} s "
+            "(ours is compute seconds; only the direction is comparable)",
+            C.greater(ql["train_time_s"], sa["train_time_s"], names=names, higher_is_better=False)))
+    return C.claims_table(rows)
+
+
+def _fmt_or_none(values: pd.Series) -> str:
+    return C.fmt_spread(values, "{:.1f}") if values.notna().any() else "none reached the goal"
 
 
 def compare_with_paper(summary: pd.DataFrame, budget: str, seeds: Sequence[int]) -> dict[str, pd.DataFrame]:
@@ -206,8 +232,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         maps: Sequence[str] = MAPS, figures: bool = True) -> ExperimentResult:
     """Run chapter 01: both algorithms on ``maps`` over ``seeds``.
 
-    Returns tables ``summary`` (one row per map, algorithm and seed), ``verdicts``,
-    ``table2_environment_1`` and ``table3_environment_2`` (ours beside the paper's); figures of
+    Returns ``claims`` (the paper's claims judged on this run), tables ``summary`` (one row per
+    map, algorithm and seed), ``table2_environment_1`` and ``table3_environment_2`` (ours beside the paper's); figures of
     learning curves, paths and Q-tables; and in ``extra`` the trained results by
     ``(map, algorithm, seed)``.
     """
@@ -226,9 +252,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         results[(m, a, s)] = res
         rows.append(summarise(env, res))
     summary = pd.DataFrame(rows)
-    out = ExperimentResult("ch01", budget, seeds)
+    out = ExperimentResult("ch01", budget, seeds, claims=claims(summary))
     out.tables["summary"] = summary
-    out.tables["verdicts"] = verdicts(summary)
     if any(m in maps for m in PAPER_TABLES):
         out.tables.update(compare_with_paper(summary[summary["map"].isin(PAPER_TABLES)], budget, seeds)
                           if set(PAPER_TABLES) <= set(maps) else {})
@@ -263,6 +288,8 @@ def plot_q_tables(env: GridWorld, results: dict[str, TabularResult]):
 EXPERIMENT = Experiment(
     name="ch01",
     title="Q-learning vs SARSA on grid worlds (Tu & Juang 2023, §5.1, Tables 2–3)",
+    study=STUDY,
     run=run,
+    key_figures=("paths_cliff_world", "learning_curves_cliff_world", "paths_environment_1"),
     default_seeds=lambda budget: list(SEEDS(budget)),
 )

@@ -14,8 +14,9 @@ in :class:`Ch03Config`. One policy per algorithm is trained with the start drawn
 from the three starts (the state holds the UAV position, so one policy serves all three), then
 evaluated greedily from each start.
 
-At ``smoke`` and ``quick``, ``run`` uses the pretrained agents in ``data/pretrained/ch03``
-(``navlab train ch03 --budget quick --seed 0-2``) and trains only seeds that have none.
+At ``smoke`` and ``quick``, ``run`` uses the pretrained agents (your own in
+``results/pretrained/ch03`` first, else the shipped ones in ``data/pretrained/ch03``, made by
+``navlab train ch03 --budget quick --seed 0-2 --ship``) and trains only seeds that have none.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ from navlab.envs.connectivity_city import START_POINTS, CityConfig, Connectivity
 from navlab.envs.radio import Scene, heatmap
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.papers import side_by_side, table
-from navlab.pretrained import (PretrainedMismatchError, list_pretrained, load_pretrained,
-                               pretrained_dir, save_pretrained)
+from navlab import claims as C
+from navlab.agents.sb3.callbacks import BestCheckpointCallback, TqdmCallback
+from navlab.pretrained import agent_name, find_pretrained, list_pretrained, load_pretrained, save_pretrained
 
 STUDY = "connectivity_thesis"
 CHAPTER = "ch03"
@@ -161,63 +163,6 @@ def build_model(algorithm: str, env: Any, budget: str, seed: int, env_fn: Callab
                    device="cpu", verbose=0)
 
 
-def _tqdm_callback(total: int, desc: str, enabled: bool):
-    from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm.auto import tqdm
-
-    class TqdmCallback(BaseCallback):
-        """A tqdm bar over training timesteps (SB3's own bar needs ``rich``)."""
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, desc=desc, disable=not enabled, leave=False)
-
-        def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    return TqdmCallback()
-
-
-def _best_flight_callback(algorithm: str, omega: Sequence[float], scene: Scene | None, every: int):
-    import copy
-
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class BestFlightCallback(BaseCallback):
-        """Every ``every`` steps, fly greedily from the three starts; keep the best policy weights
-        (score: starts that reach the goal, then mean return) and restore them at the end."""
-
-        def _on_training_start(self) -> None:
-            self.best_score: tuple[int, float] | None = None
-            self.best_state = None
-            self.last_eval = 0
-            self.history: list[tuple[int, int, float]] = []
-
-        def _evaluate(self) -> None:
-            flights = [fly(self.model, algorithm, s, omega, scene) for s in range(len(START_POINTS))]
-            score = (sum(f["reached_goal"] for f in flights), float(np.mean([f["return"] for f in flights])))
-            self.history.append((int(self.num_timesteps), *score))
-            if self.best_score is None or score > self.best_score:
-                self.best_score = score
-                self.best_state = copy.deepcopy(self.model.policy.state_dict())
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps - self.last_eval >= every:
-                self.last_eval = self.num_timesteps
-                self._evaluate()
-            return True
-
-        def _on_training_end(self) -> None:
-            self._evaluate()
-            if self.best_state is not None:
-                self.model.policy.load_state_dict(self.best_state)
-
-    return BestFlightCallback()
-
-
 def train_agent(algorithm: str, budget: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA,
                 scene: Scene | None = None, timesteps: int | None = None, progress: bool = False):
     """Train one agent; returns ``(model, env_params, seconds)``."""
@@ -234,8 +179,15 @@ def train_agent(algorithm: str, budget: str, seed: int, omega: Sequence[float] =
     steps = int(timesteps if timesteps is not None else
                 (CONFIG.dqn_steps if algorithm == "DQN" else CONFIG.a2c_steps)(budget))
     t0 = time.perf_counter()
-    best = _best_flight_callback(algorithm, omega, scene, CONFIG.eval_every(budget))
-    model.learn(steps, callback=[_tqdm_callback(steps, f"{algorithm} seed {seed}", progress), best])
+
+    def validation_score(m: Any) -> tuple[float, float]:
+        # starts that reach the goal, then mean return (the thesis has no separate validation set:
+        # these are the three training starts, flown greedily)
+        flights = [fly(m, algorithm, s, omega, scene) for s in range(len(START_POINTS))]
+        return sum(f["reached_goal"] for f in flights), float(np.mean([f["return"] for f in flights]))
+
+    best = BestCheckpointCallback(validation_score, CONFIG.eval_every(budget))
+    model.learn(steps, callback=[TqdmCallback(steps, f"{algorithm} seed {seed}", progress), best])
     model.navlab_eval_history = best.history
     return model, env.params(), time.perf_counter() - t0
 
@@ -289,72 +241,59 @@ def compare_with_paper(ours: pd.DataFrame, budget: str, seeds: Sequence[int]) ->
                         budget=budget, seeds=list(seeds), paper_label="thesis Tables 5.4–5.6")
 
 
-def claim_check(ours: pd.DataFrame) -> pd.DataFrame:
-    """Per start: does A2C keep a higher average SINR than DQN (the thesis's claim), over a
-    similar distance? Means over seeds, reached-goal rates beside them."""
-    g = ours.groupby(["start", "algorithm"], sort=False)
-    mean = g[["avg_sinr_db", "flight_distance_m", "reached_goal"]].mean()
-    rows = []
-    for s in START_LABELS:
-        if (s, "A2C") not in mean.index or (s, "DQN") not in mean.index:
-            continue
-        a, d = mean.loc[(s, "A2C")], mean.loc[(s, "DQN")]
-        rows.append({
-            "start": s,
-            "avg SINR A2C − DQN (dB, ours)": a["avg_sinr_db"] - d["avg_sinr_db"],
-            "A2C higher avg SINR (ours)": bool(a["avg_sinr_db"] > d["avg_sinr_db"]),
-            "distance A2C − DQN (m, ours)": a["flight_distance_m"] - d["flight_distance_m"],
-            "goal rate A2C": a["reached_goal"], "goal rate DQN": d["reached_goal"],
-        })
-    return pd.DataFrame(rows)
+def claims(ours: pd.DataFrame, similar_distance: float = 0.05, same_best_db: float = 0.5) -> pd.DataFrame:
+    """The thesis's claims (Section 5.4) judged on our per-seed metrics (schema of :mod:`navlab.claims`).
 
-
-def verdicts(ours: pd.DataFrame, similar_distance: float = 0.05, same_best_db: float = 0.5) -> pd.DataFrame:
-    """The thesis's claims (Section 5.4) checked on our per-seed metrics.
-
-    Returns one row per claim: ``claim``, ``holds here`` (``yes``, ``partly`` or ``no``) and
-    ``evidence`` (our numbers). "Similar distance" means within ``similar_distance`` (5 %, the
+    Each per-start comparison is decided over seeds (:func:`navlab.claims.greater` /
+    :func:`~navlab.claims.similar`), then joined over the three starts with
+    :func:`~navlab.claims.combine`. "Similar distance" means within ``similar_distance`` (5 %; the
     thesis's own largest gap is 3.7 %); "the same best SINR" within ``same_best_db`` dB.
     """
-    g = ours.groupby(["start", "algorithm"], sort=False)
-    mean = g[list(METRICS) + ["reached_goal"]].mean()
-    starts = [s for s in START_LABELS if (s, "A2C") in mean.index and (s, "DQN") in mean.index]
+    paper = paper_results().set_index(["start", "algorithm"])
+    starts = [s for s in START_LABELS if {"A2C", "DQN"} <= set(ours.loc[ours.start == s, "algorithm"])]
 
-    def level(n: int) -> str:
-        return "yes" if n == len(starts) else ("no" if n == 0 else "partly")
+    def per_seed(start: str, algorithm: str, metric: str) -> pd.Series:
+        return ours[(ours.start == start) & (ours.algorithm == algorithm)][metric]
 
-    wins = [s for s in starts if mean.loc[(s, "A2C"), "avg_sinr_db"] > mean.loc[(s, "DQN"), "avg_sinr_db"]]
-    seed_wins = []
-    for s in starts:
-        a = ours[(ours.start == s) & (ours.algorithm == "A2C")].set_index("seed")["avg_sinr_db"]
-        d = ours[(ours.start == s) & (ours.algorithm == "DQN")].set_index("seed")["avg_sinr_db"]
-        common = a.index.intersection(d.index)
-        seed_wins.append(f"{s}: {int((a[common] > d[common]).sum())}/{len(common)} seeds, "
-                         f"{a[common].mean() - d[common].mean():+.2f} dB")
-    rel = {s: (mean.loc[(s, "A2C"), "flight_distance_m"] - mean.loc[(s, "DQN"), "flight_distance_m"])
-           / mean.loc[(s, "DQN"), "flight_distance_m"] for s in starts}
-    similar = [s for s in starts if abs(rel[s]) <= similar_distance]
-    best = {s: mean.loc[(s, "A2C"), "best_sinr_db"] - mean.loc[(s, "DQN"), "best_sinr_db"] for s in starts}
-    same_best = [s for s in starts if abs(best[s]) <= same_best_db]
-    goals = [s for s in starts if mean.loc[(s, "A2C"), "reached_goal"] == 1 and mean.loc[(s, "DQN"), "reached_goal"] == 1]
+    def paper_pair(metric: str, unit: str) -> str:
+        return "; ".join(f"{s}: A2C {paper.loc[(s, 'A2C'), metric]:g}, DQN {paper.loc[(s, 'DQN'), metric]:g} {unit}"
+                         for s in starts)
+
+    def ours_pair(metric: str, unit: str) -> str:
+        return "; ".join(f"{s}: A2C {C.fmt_spread(per_seed(s, 'A2C', metric))}, "
+                         f"DQN {C.fmt_spread(per_seed(s, 'DQN', metric))} {unit}" for s in starts)
+
+    names = ("A2C", "DQN")
+    sinr = C.combine({s: C.greater(per_seed(s, "A2C", "avg_sinr_db"), per_seed(s, "DQN", "avg_sinr_db"), names=names)
+                      for s in starts}, what="starts")
+    dist = C.combine({s: C.similar(per_seed(s, "A2C", "flight_distance_m"), per_seed(s, "DQN", "flight_distance_m"),
+                                   similar_distance, relative=True, names=names) for s in starts}, what="starts")
+    best = C.combine({s: C.similar(per_seed(s, "A2C", "best_sinr_db"), per_seed(s, "DQN", "best_sinr_db"),
+                                   same_best_db, names=names) for s in starts}, what="starts")
+    reached = {(s, a): per_seed(s, a, "reached_goal") for s in starts for a in ALGORITHMS}
+    n_ok = sum(int(v.sum()) for v in reached.values())
+    n_all = sum(len(v) for v in reached.values())
+    goal_holds = "yes" if n_ok == n_all else ("no" if n_ok == 0 else "partly")
+    goal = C.Decision(goal_holds, "rule: every greedy flight (each start, algorithm and seed) reaches the goal; "
+                      f"{n_ok}/{n_all} flights do: " + "; ".join(
+                          f"{s} {a} {int(v.sum())}/{len(v)}" for (s, a), v in reached.items()))
     rows = [
-        ("A2C keeps a higher average SINR than DQN from every start", level(len(wins)),
-         f"A2C higher at {len(wins)}/{len(starts)} starts; per start, seeds where A2C is higher: " + "; ".join(seed_wins)),
-        (f"over similar flight distances (within {100 * similar_distance:.0f} %)", level(len(similar)),
-         "A2C − DQN distance: " + "; ".join(f"{s}: {100 * rel[s]:+.1f} %" for s in starts)),
-        (f"both reach the same best SINR (within {same_best_db:g} dB)", level(len(same_best)),
-         "A2C − DQN best SINR: " + "; ".join(f"{s}: {best[s]:+.2f} dB" for s in starts)),
-        ("both reach the goal from every start (every seed)", level(len(goals)),
-         "; ".join(f"{s}: A2C {mean.loc[(s, 'A2C'), 'reached_goal']:.0%}, DQN {mean.loc[(s, 'DQN'), 'reached_goal']:.0%}"
-                   for s in starts)),
+        C.claim("A2C keeps a higher average SINR than DQN from every start", paper_pair("avg_sinr_db", "dB"),
+                ours_pair("avg_sinr_db", "dB"), sinr),
+        C.claim(f"over similar flight distances (within {100 * similar_distance:.0f} %)",
+                paper_pair("flight_distance_m", "m"), ours_pair("flight_distance_m", "m"), dist),
+        C.claim(f"both reach the same best SINR (within {same_best_db:g} dB)", paper_pair("best_sinr_db", "dB"),
+                ours_pair("best_sinr_db", "dB"), best),
+        C.claim("both reach the goal from every start", "one flight per algorithm and start, each reaches the goal",
+                f"{n_ok}/{n_all} flights reach the goal", goal),
     ]
-    return pd.DataFrame(rows, columns=["claim (thesis, Section 5.4)", "holds here", "evidence"])
+    return C.claims_table(rows)
 
 
 # --------------------------------------------------------------------------- pretrained agents
 def pretrained_name(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA) -> str:
     w1, w2 = (int(round(100 * w)) for w in omega)
-    return f"{_check_algorithm(algorithm).lower()}_w{w1:03d}-{w2:03d}_seed{seed}"
+    return agent_name(_check_algorithm(algorithm).lower(), f"w{w1:03d}-{w2:03d}", f"seed{seed}")
 
 
 def current_env_params(algorithm: str, omega: Sequence[float] = DEFAULT_OMEGA,
@@ -363,38 +302,29 @@ def current_env_params(algorithm: str, omega: Sequence[float] = DEFAULT_OMEGA,
     return make_env(algorithm, "random", omega, scene).params()
 
 
-def load_agent(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA,
-               folder: str | Path | None = None):
-    """Load a shipped agent; raises ``FileNotFoundError`` if absent and
+def load_agent(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA):
+    """Load an agent (user-trained first, else shipped); raises ``FileNotFoundError`` if absent and
     :class:`~navlab.pretrained.PretrainedMismatchError` (listing each difference) if it was trained
     on other env parameters than the current code uses."""
-    folder = Path(folder) if folder is not None else pretrained_dir(CHAPTER)
-    path = folder / f"{pretrained_name(algorithm, seed, omega)}.zip"
-    if not path.exists():
-        raise FileNotFoundError(f"no pretrained agent {path.name} in {folder}; produce it with "
-                                f"`navlab train ch03 --budget quick --seed {seed}`")
-    return load_pretrained(path, current_env_params(algorithm, omega))
+    return load_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega), current_env_params(algorithm, omega))
 
 
-def available_agents(folder: str | Path | None = None) -> pd.DataFrame:
-    """The shipped agents and their records."""
-    if folder is None:
-        recs = list_pretrained(CHAPTER)
-    else:
-        from navlab.pretrained import read_record
-        recs = [read_record(p) for p in sorted(Path(folder).glob("*.json"))]
+def available_agents() -> pd.DataFrame:
+    """The agents the chapter uses (user-trained first, else shipped) and their records."""
     return pd.DataFrame([{"name": r.name, "algorithm": r.algorithm, "seed": r.seed, "budget": r.budget,
+                          "source": r.source,
                           "omega": tuple(r.env_params["config"][k] for k in ("omega1", "omega2")),
-                          "train_s": r.extra.get("train_seconds"), "command": r.command} for r in recs])
+                          "train_s": r.extra.get("train_seconds"), "command": r.command}
+                         for r in list_pretrained(CHAPTER)])
 
 
-def train(budget: str | None = None, seeds: Sequence[int] | None = None, out_dir: str | Path | None = None,
-          progress: bool = True, command: str = "navlab train ch03") -> list[Path]:
+def train(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
+          command: str = "navlab train ch03", ship: bool = False, force: bool = False) -> list[Path]:
     """``navlab train ch03``: for each seed, a DQN and an A2C agent at the default ω; for the first
-    seed also at the other :data:`OMEGA_SETTINGS` (for the widget). Returns the written ``.zip`` paths."""
+    seed also at the other :data:`OMEGA_SETTINGS` (for the widget). Returns the written ``.zip`` paths
+    (``results/pretrained/ch03``, or ``data/pretrained/ch03`` with ``ship``)."""
     budget = resolve_budget(budget)
     seeds = list(seeds) if seeds is not None else list(CONFIG.seeds(budget))
-    out = Path(out_dir) if out_dir is not None else pretrained_dir(CHAPTER)
     jobs = [(a, s, DEFAULT_OMEGA) for s in seeds for a in ALGORITHMS]
     jobs += [(a, seeds[0], w) for w in OMEGA_SETTINGS if w != DEFAULT_OMEGA for a in ALGORITHMS]
     written = []
@@ -405,11 +335,23 @@ def train(budget: str | None = None, seeds: Sequence[int] | None = None, out_dir
                  "eval_history": model.__dict__.pop("navlab_eval_history", []),
                  "hyperparameters": asdict((CONFIG.dqn if algorithm == "DQN" else CONFIG.a2c)(budget)),
                  "reached_goal": [e["reached_goal"] for e in evals],
-                 "avg_sinr_db": [round(e["avg_sinr_db"], 2) for e in evals]}
-        written.append(save_pretrained(model, out / pretrained_name(algorithm, seed, omega),
-                                       command=command, seed=seed, budget=budget,
-                                       env_params=params, extra=extra))
+                 "avg_sinr_db": [round(e["avg_sinr_db"], 2) for e in evals],
+                 "quality_floor": QUALITY_FLOOR}
+        written.append(save_pretrained(model, CHAPTER, pretrained_name(algorithm, seed, omega), command=command,
+                                       seed=seed, budget=budget, env_params=params, extra=extra,
+                                       ship=ship, force=force))
     return written
+
+
+# every shipped agent must fly to the goal from all 3 starts (checked by a test)
+QUALITY_FLOOR = {"metric": "starts_reaching_goal", "min": 3, "episodes": len(START_POINTS)}
+
+
+def starts_reaching_goal(record: Any, episodes: int = len(START_POINTS)) -> float:
+    """How many of the three starts a pretrained agent's greedy flight reaches the goal from."""
+    omega = (record.env_params["config"]["omega1"], record.env_params["config"]["omega2"])
+    model = load_agent(record.algorithm, record.seed, omega)
+    return float(sum(fly(model, record.algorithm, s, omega)["reached_goal"] for s in range(episodes)))
 
 
 def get_agents(budget: str, seeds: Sequence[int], omega: Sequence[float] = DEFAULT_OMEGA,
@@ -422,11 +364,8 @@ def get_agents(budget: str, seeds: Sequence[int], omega: Sequence[float] = DEFAU
     for seed in seeds:
         for algorithm in ALGORITHMS:
             model = None
-            if use_pretrained:
-                try:
-                    model = load_agent(algorithm, seed, omega)
-                except FileNotFoundError:
-                    model = None
+            if use_pretrained and find_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega)) is not None:
+                model = load_agent(algorithm, seed, omega)
             if model is None:
                 model, _, _ = train_agent(algorithm, budget, seed, omega, progress=progress)
             agents[(algorithm, seed)] = model
@@ -457,11 +396,9 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     agents = get_agents(budget, seeds, progress=progress)
     runs = evaluate_agents(agents)
     ours = metrics_frame(runs)
-    result = ExperimentResult(name=CHAPTER, budget=budget, seeds=seeds)
+    result = ExperimentResult(name=CHAPTER, budget=budget, seeds=seeds, claims=claims(ours))
     result.tables["metrics_per_seed"] = ours
     result.tables["tables5_4_to_5_6_side_by_side"] = compare_with_paper(ours, budget, seeds)
-    result.tables["claim_check"] = claim_check(ours)
-    result.tables["verdicts"] = verdicts(ours)
     result.figures["heatmap"] = heatmap_figure(scene, heat)
     result.figures["trajectories"] = trajectories_figure(scene, runs, heat)
     result.figures["sinr_along_flight"] = sinr_figure(runs)
@@ -472,7 +409,10 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
 EXPERIMENT = Experiment(
     name=CHAPTER,
     title="DQN vs A2C for connectivity-aware UAV trajectories (connectivity thesis, Ch. 3–5)",
+    study=STUDY,
     run=run,
+    key_figures=("trajectories", "sinr_along_flight"),
+    agent_quality=starts_reaching_goal,
     default_seeds=lambda budget: list(CONFIG.seeds(budget)),
     train=train,
 )

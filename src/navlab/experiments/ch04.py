@@ -9,7 +9,10 @@ Pipeline, top to bottom:
    and returns one row per episode: outcome, theoretical mean velocity, minimum obstacle distance,
    minimum TTC and PET against the dynamic obstacles.
 4. :func:`train` (``navlab train ch04``) writes the 3x3 grid in CA1-CA3 plus the D2 agents to
-   ``data/pretrained/ch04``; :func:`run` evaluates them and puts Tables 2-4 beside the paper's.
+   ``results/pretrained/ch04`` (``--ship``: ``data/pretrained/ch04``); :func:`run` evaluates them,
+   puts Tables 2-4 beside the paper's and judges the paper's findings (:func:`claims`).
+5. :data:`SWEEP` (``navlab sweep ch04``) trains and evaluates the grid x scenarios x seeds through
+   the kit's resumable sweep engine (:mod:`navlab.sweep`), one result file per run.
 """
 
 from __future__ import annotations
@@ -22,10 +25,13 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from navlab import claims as C
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, scenario_config
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import OUTCOME_LABELS, OUTCOMES, outcome_rates, pet, theoretical_mean_velocity, ttc
+from navlab.pretrained import agent_name, find_pretrained, list_pretrained, load_pretrained, save_pretrained
+from navlab.sweep import Sweep, SweepRun
 
 STUDY = "maritime_reward_tradeoffs"
 CHAPTER = "ch04"
@@ -80,10 +86,11 @@ def env_params(scenario: str, agent: str, disturbance: bool = False, allocation:
 
 
 def agent_file_name(scenario: str, agent: str, seed: int) -> str:
-    return f"{scenario}_{agent}_s{seed}"
+    return agent_name(scenario, agent, f"s{seed}")
 
 
-def _ppo(env: USVEnv, seed: int) -> Any:
+def build_ppo(env: USVEnv, seed: int) -> Any:
+    """The chapter's SB3 PPO on ``env`` (hyperparameters of :data:`CONFIG.ppo <PPOConfig>`)."""
     import torch
     from stable_baselines3 import PPO
 
@@ -104,7 +111,21 @@ def train_agent(scenario: str, agent: str, seed: int, budget: str | None = None,
     budget = resolve_budget(budget)
     env = USVEnv(env_params(scenario, agent), curriculum_episodes=CONFIG.curriculum_episodes(budget))
     seed_everything(seed, env)
-    model = _ppo(env, seed)
+    model = build_ppo(env, seed)
+    model.learn(CONFIG.train_steps(budget), progress_bar=False)
+    return model
+
+
+def train_with_reward(reward: RewardConfig, scenario: str = "CA1", seed: int = 0, budget: str | None = None) -> Any:
+    """Train the chapter's PPO with any reward weights (not only the Table 1 grid), as
+    :func:`train_agent` does: ``train_steps(budget)`` steps after the obstacle-free curriculum."""
+    from navlab.seeding import seed_everything
+
+    budget = resolve_budget(budget)
+    env = USVEnv(USVParams(scenario=scenario, reward=reward, allocation=CONFIG.allocation),
+                 curriculum_episodes=CONFIG.curriculum_episodes(budget))
+    seed_everything(seed, env)
+    model = build_ppo(env, seed)
     model.learn(CONFIG.train_steps(budget), progress_bar=False)
     return model
 
@@ -218,84 +239,111 @@ def summarise(episodes: pd.DataFrame, keys: Sequence[str] = ("name", "seed")) ->
 
 
 # ------------------------------------------------------------------ pretrained agents
-def _pretrained_dir(out_dir: str | Path | None) -> Path:
-    if out_dir is not None:
-        return Path(out_dir)
-    from navlab.paths import data_path
-
-    return data_path("pretrained", CHAPTER)
-
-
-def train(budget: str, seeds: Sequence[int], out_dir: str | Path | None = None, progress: bool = True,
-          command: str = "navlab train ch04", scenarios: Sequence[str] = SCENARIOS,
+def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch04",
+          ship: bool = False, force: bool = False, scenarios: Sequence[str] = SCENARIOS,
           agents: Sequence[str] | None = None, with_d2: bool = True) -> list[Path]:
     """``navlab train ch04``: the 3x3 grid in each scenario, plus the D2 agent of each scenario.
 
-    Every agent is saved with :func:`navlab.pretrained.save_pretrained`, recording the command,
-    seed, budget and env parameters; an agent whose files exist is skipped (rerun = resume).
+    Every agent is saved through :func:`navlab.pretrained.save_pretrained` (``results/pretrained/ch04``,
+    or ``data/pretrained/ch04`` with ``ship``), recording the command, seed, budget and env
+    parameters; an agent already there at this budget is skipped (rerun = resume).
     """
     import torch
     from tqdm.auto import tqdm
 
-    from navlab.pretrained import save_pretrained
-
     torch.set_num_threads(1)
     budget = resolve_budget(budget)
-    out = _pretrained_dir(out_dir)
+    source = "shipped" if ship else "user"
     agents = list(agents) if agents is not None else grid_names()
     jobs = [(s, a, seed) for seed in seeds for s in scenarios for a in agents]
     written: list[Path] = []
+
+    def done(name: str) -> Path | None:
+        rec = find_pretrained(CHAPTER, name, source)
+        return rec.path if rec is not None and rec.budget == budget and not force else None
+
     for scenario, agent, seed in tqdm(jobs, desc="ch04 train", disable=not progress):
-        path = out / f"{agent_file_name(scenario, agent, seed)}.zip"
-        d2_path = out / f"{agent_file_name(scenario, agent + '_D2', seed)}.zip"
+        name = agent_file_name(scenario, agent, seed)
+        d2_name = agent_file_name(scenario, agent + "_D2", seed)
         want_d2 = with_d2 and agent == DISTURBED_AGENT[scenario]
-        if path.exists() and path.with_suffix(".json").exists() and (not want_d2 or d2_path.exists()):
-            written += [path] + ([d2_path] if want_d2 else [])
+        if done(name) and (not want_d2 or done(d2_name)):
+            written += [done(name)] + ([done(d2_name)] if want_d2 else [])
             continue
         t0 = time.perf_counter()
         model = train_agent(scenario, agent, seed, budget)
         extra = {"train_seconds": round(time.perf_counter() - t0, 1), "train_steps": CONFIG.train_steps(budget),
                  "curriculum_episodes": CONFIG.curriculum_episodes(budget), "ppo": asdict(CONFIG.ppo)}
-        written.append(save_pretrained(model, path, command=command, seed=seed, budget=budget,
-                                       env_params=env_params(scenario, agent).as_dict(), extra=extra))
+        extra["quality_floor"] = quality_floor(_success(model, scenario, agent, False))
+        written.append(save_pretrained(model, CHAPTER, name, command=command, seed=seed, budget=budget,
+                                       env_params=env_params(scenario, agent).as_dict(), extra=extra,
+                                       ship=ship, force=force))
         if want_d2:
             t0 = time.perf_counter()
             model = continue_with_disturbance(model, scenario, agent, seed, budget)
             extra_d2 = {**extra, "d2_episodes": CONFIG.d2_episodes(budget),
-                        "d2_seconds": round(time.perf_counter() - t0, 1)}
-            written.append(save_pretrained(model, d2_path, command=command, seed=seed, budget=budget,
+                        "d2_seconds": round(time.perf_counter() - t0, 1),
+                        "quality_floor": quality_floor(_success(model, scenario, agent, True))}
+            written.append(save_pretrained(model, CHAPTER, d2_name, command=command, seed=seed, budget=budget,
                                            env_params=env_params(scenario, agent, disturbance=True).as_dict(),
-                                           extra=extra_d2))
+                                           extra=extra_d2, ship=ship, force=force))
     return written
 
 
-def load_agent(scenario: str, agent: str, seed: int = 0, folder: str | Path | None = None) -> Any:
-    """Load a pretrained agent (``agent`` may end in ``_D2``), checking its env parameters."""
-    from navlab.pretrained import load_pretrained
-
-    path = _pretrained_dir(folder) / f"{agent_file_name(scenario, agent, seed)}.zip"
-    if not path.exists():
-        raise FileNotFoundError(f"no pretrained agent {path.name} in {path.parent}; "
-                                f"train it with: navlab train ch04 --budget quick --seed {seed}")
+def load_agent(scenario: str, agent: str, seed: int = 0) -> Any:
+    """Load a pretrained agent (``agent`` may end in ``_D2``; user-trained first, else shipped),
+    checking its env parameters."""
     disturbance = agent.endswith("_D2")
-    return load_pretrained(path, env_params(scenario, agent, disturbance=disturbance).as_dict())
+    return load_pretrained(CHAPTER, agent_file_name(scenario, agent, seed),
+                           env_params(scenario, agent, disturbance=disturbance).as_dict())
 
 
-def pretrained_seeds(folder: str | Path | None = None) -> list[int]:
-    """Seeds for which the whole grid is available in the pretrained folder."""
-    out = _pretrained_dir(folder)
-    seeds = sorted({int(p.stem.rsplit("_s", 1)[1]) for p in out.glob("CA*_C_*_s*.zip")})
-    return [s for s in seeds if all((out / f"{agent_file_name(sc, a, s)}.zip").exists()
-                                    for sc in SCENARIOS for a in grid_names())]
+def pretrained_seeds() -> list[int]:
+    """Seeds for which the whole grid is available (user-trained or shipped)."""
+    names = {r.name for r in list_pretrained(CHAPTER)}
+    seeds = sorted({int(n.rsplit("_s", 1)[1]) for n in names if n.startswith("CA") and "_C_" in n})
+    return [s for s in seeds if all(agent_file_name(sc, a, s) in names for sc in SCENARIOS for a in grid_names())]
+
+
+#: episodes of the quality check every shipped agent must pass (the first fixed evaluation variations)
+QUALITY_EPISODES = 10
+
+
+def quality_floor(success_rate: float, episodes: int = QUALITY_EPISODES) -> dict:
+    """The floor recorded with an agent, from its success over ``episodes`` check episodes.
+
+    An agent that reached the target in at least 80 % of them must keep at least 50 %; one at
+    20-80 % must keep at least 10 %; one below 20 % has learned nothing worth a floor at this budget
+    (``min`` is ``None`` and ``reason`` says so: the paper's grid ships such agents as findings).
+    """
+    floor = {"metric": "success_rate", "episodes": int(episodes), "measured": round(float(success_rate), 3)}
+    if success_rate >= 0.8:
+        return {**floor, "min": 0.5}
+    if success_rate >= 0.2:
+        return {**floor, "min": 0.1}
+    return {**floor, "min": None, "reason": f"reached the target in {success_rate:.0%} of the check episodes "
+                                              "at this budget: no floor (a finding, not a usable agent)"}
+
+
+def agent_success(record: Any, n_episodes: int) -> float:
+    """Success rate of a pretrained agent on its own scenario's first ``n_episodes`` fixed
+    evaluation variations (what a record's ``quality_floor`` is checked against)."""
+    scenario, rest = record.name.split("_", 1)
+    agent = rest.rsplit("_s", 1)[0]
+    return _success(load_agent(scenario, agent, record.seed), scenario, agent, agent.endswith("_D2"), n_episodes)
+
+
+def _success(model: Any, scenario: str, agent: str, disturbance: bool, n_episodes: int = QUALITY_EPISODES) -> float:
+    ep = evaluate(model, scenario, reward_for(agent), n_episodes, disturbance=disturbance)
+    return float((ep["outcome"] == "target_reached").mean())
 
 
 def _evaluate_row(scenario: str, name: str, agent: str, disturbed: bool, seed: int, n: int,
-                  folder: str | Path | None, keep_paths: int) -> tuple[pd.DataFrame, list]:
+                  keep_paths: int) -> tuple[pd.DataFrame, list]:
     """One row of a Table 2-4: load one pretrained agent and evaluate it (a joblib task)."""
     import torch
 
     torch.set_num_threads(1)
-    model = load_agent(scenario, agent, seed, folder)
+    model = load_agent(scenario, agent, seed)
     ep = evaluate(model, scenario, reward_for(agent), n, disturbance=disturbed, keep_paths=keep_paths)
     paths = ep.attrs.get("paths", [])
     ep.attrs = {}
@@ -304,8 +352,7 @@ def _evaluate_row(scenario: str, name: str, agent: str, disturbed: bool, seed: i
     return ep, paths
 
 
-def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bool = True,
-                  folder: str | Path | None = None, keep_paths: int = 0,
+def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bool = True, keep_paths: int = 0,
                   agents: Sequence[str] | None = None, n_jobs: int = 1) -> pd.DataFrame:
     """Evaluate the pretrained grid of ``scenario`` plus its D1 (trained agent, disturbed sea) and
     D2 rows on ``eval_episodes(budget)`` fixed variations.
@@ -321,7 +368,7 @@ def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bo
     agents = list(agents) if agents is not None else grid_names()
     d = DISTURBED_AGENT[scenario]
     rows = [(a, a, False) for a in agents] + [(f"{d}_D1", d, True), (f"{d}_D2", f"{d}_D2", True)]
-    tasks = [(scenario, name, agent, dist, seed, n, folder, keep_paths) for seed in seeds for name, agent, dist in rows]
+    tasks = [(scenario, name, agent, dist, seed, n, keep_paths) for seed in seeds for name, agent, dist in rows]
     bar = tqdm(total=len(tasks), desc=f"{scenario}: evaluate agents", disable=not progress, leave=False)
     if n_jobs == 1:
         results = []
@@ -371,15 +418,22 @@ def compact_comparison(scenario: str, episodes: pd.DataFrame, budget: str, seeds
 
 
 def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
-        folder: str | Path | None = None, n_jobs: int = 1) -> ExperimentResult:
-    """Evaluate the pretrained agents of every scenario; Tables 2-4 beside the paper's, figures."""
+        n_jobs: int = 1) -> ExperimentResult:
+    """Evaluate the pretrained agents of every scenario; Tables 2-4 beside the paper's, figures,
+    and the paper's findings judged on our episodes (``result.claims``).
+
+    Tables: ``<scenario>_episodes`` (one row per episode) and ``<tableN>_<scenario>_vs_paper``;
+    ``extra["<scenario>_paths"]``: trajectories of the first 4 episodes of each agent.
+    """
     from navlab.plotting import ch04 as plots
 
     budget = resolve_budget(budget)
     seeds = list(seeds) if seeds is not None else default_seeds(budget)
     result = ExperimentResult(CHAPTER, budget, list(seeds))
+    episodes: dict[str, pd.DataFrame] = {}
     for scenario in SCENARIOS:
-        ep = evaluate_grid(scenario, seeds, budget, progress=progress, folder=folder, keep_paths=4, n_jobs=n_jobs)
+        ep = evaluate_grid(scenario, seeds, budget, progress=progress, keep_paths=4, n_jobs=n_jobs)
+        episodes[scenario] = ep
         paths = ep.attrs.pop("paths")
         result.tables[f"{scenario}_episodes"] = ep
         result.tables[f"{PAPER_TABLE[scenario]}_{scenario}_vs_paper"] = compact_comparison(scenario, ep, budget, seeds)
@@ -390,6 +444,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         if scenario != "CA1":
             result.figures[f"{scenario}_ttc_pet"] = plots.ttc_pet(ep, title=f"{scenario} ({budget}, ours)")
         result.extra[f"{scenario}_paths"] = paths
+    result.claims = claims(episodes)
     return result
 
 
@@ -397,65 +452,171 @@ def default_seeds(budget: str) -> list[int]:
     return [0]
 
 
+# ------------------------------------------------------------------ the paper's findings
+def _counts(ep: pd.DataFrame, names: Sequence[str], outcomes: Sequence[str] = ("target_reached",)) -> tuple[int, int]:
+    """(episodes of agents ``names`` whose outcome is one of ``outcomes``, all their episodes)."""
+    g = ep[ep["name"].isin(list(names))]
+    return int(g["outcome"].isin(list(outcomes)).sum()), len(g)
+
+
+def _paper_counts(scenario: str, names: Sequence[str], outcomes: Sequence[str] = ("target_reached",),
+                  n: int = 200) -> tuple[int, int]:
+    """The same counts from the paper's percentages (200 evaluation episodes per agent)."""
+    from navlab.papers import table
+
+    paper = table(STUDY, PAPER_TABLE[scenario]).set_index("name")
+    k = sum(round(float(paper.loc[name, list(outcomes)].sum()) * n / 100) for name in names)
+    return int(k), n * len(names)
+
+
+def _row_means(ep: pd.DataFrame, metric: str) -> dict[str, list[float]]:
+    """Per γ_OA row (C_1_*, C_2_*, C_3_*) the per-agent means of ``metric`` over successful episodes."""
+    ok = ep[ep["outcome"] == "target_reached"]
+    by = ok.groupby("name")[metric].mean()
+    return {i: [float(by[n]) for n in grid_names() if n.split("_")[1] == i and n in by.index] for i in "123"}
+
+
+def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The paper's headline findings judged on our episodes (schema of :mod:`navlab.claims`).
+
+    Success and failure rates are compared with Wilson 95 % intervals (:func:`navlab.claims.rate_greater`,
+    :func:`~navlab.claims.rate_at_least`), so 5 % against 9 % over 200 episodes is not a "yes".
+    Trends over γ_OA compare the rows of the grid, each row's three agents (its γ_TC settings) being
+    the replicates (:func:`~navlab.claims.greater`). The paper's column gives the same quantity
+    computed from its Tables 2-4.
+
+    Args:
+        episodes: scenario -> per-episode frame (columns of :func:`evaluate` plus ``name``), e.g. the
+            ``<scenario>_episodes`` tables of :func:`run`.
+    """
+    grid = grid_names()
+    rows = []
+    high, low = ("C_3_1", "C_3_2"), ("C_1_1", "C_1_2", "C_1_3")
+    fail = ("collision", "step_limit", "exited_workspace")
+    if "CA1" in episodes:
+        ep = episodes["CA1"]
+        kh, nh = _counts(ep, high, fail)
+        kl, nl = _counts(ep, low, fail)
+        pkh, pnh = _paper_counts("CA1", high, fail)
+        pkl, pnl = _paper_counts("CA1", low, fail)
+        rows.append(C.claim(
+            "CA1: high γ_OA against low γ_TC (C_3_1, C_3_2) fails more often than γ_OA = 0.1 (C_1_*)",
+            f"failure {100 * pkh / pnh:.1f} % vs {100 * pkl / pnl:.1f} % (Table 2)",
+            f"failure {C.fmt_rate(kh, nh)} vs {C.fmt_rate(kl, nl)}",
+            C.rate_greater(kh, nh, kl, nl, names=("C_3_1/C_3_2", "C_1_*"))))
+        k_te, n_f = _counts(ep, high, ("step_limit", "exited_workspace"))
+        k_col, _ = _counts(ep, high, ("collision",))
+        p_te, _ = _paper_counts("CA1", high, ("step_limit", "exited_workspace"))
+        p_col, _ = _paper_counts("CA1", high, ("collision",))
+        n_fail = k_te + k_col
+        rows.append(C.claim(
+            "CA1: those failures are time-outs and workspace exits, not collisions",
+            f"time-out + exit {p_te} episodes, collision {p_col} (of 400, Table 2)",
+            f"time-out + exit {k_te}, collision {k_col} (of {n_f})",
+            C.rate_greater(k_te, n_fail, k_col, n_fail, names=("time-out + exit", "collision"))
+            if n_fail else C.undetermined("rule: shares among failures; no failure to classify")))
+        k_ex, n_ex = _counts(ep, ["C_3_2"], ("exited_workspace",))
+        pk_ex, pn_ex = _paper_counts("CA1", ["C_3_2"], ("exited_workspace",))
+        rows.append(C.claim(
+            "CA1: C_3_2 exits the workspace in most episodes",
+            f"{100 * pk_ex / pn_ex:.1f} % (Table 2)", C.fmt_rate(k_ex, n_ex),
+            C.rate_at_least(k_ex, n_ex, 0.5, name="C_3_2 exit rate")))
+        for metric, label, higher, unit in (("min_distance", "keeps a larger minimum distance", True, "m"),
+                                             ("mean_velocity", "makes the agent slower", False, "m/s")):
+            rows_ = _row_means(ep, metric)
+            pairs = {f"γ_OA {a}→{b}": C.greater(rows_[j], rows_[i], names=(f"γ_OA={b}", f"γ_OA={a}"),
+                                                higher_is_better=higher)
+                     for (i, a), (j, b) in zip((("1", 0.1), ("2", 1)), (("2", 1), ("3", 5)))
+                     if rows_[i] and rows_[j]}
+            ours = ", ".join(f"γ_OA={[0.1, 1, 5][int(i) - 1]}: {C.fmt_spread(v)} {unit}" for i, v in rows_.items() if v)
+            rows.append(C.claim(
+                f"CA1: a larger γ_OA {label} (successful episodes)",
+                "trend of Fig. 6-8 (box plots; no numbers given)", ours or "no successful episode",
+                C.combine(pairs, what="steps of γ_OA") if pairs else
+                C.undetermined("rule: per-row agent means; fewer than two rows with successful episodes")))
+    if "CA1" in episodes and "CA2" in episodes:
+        k1, n1 = _counts(episodes["CA1"], grid)
+        k2, n2 = _counts(episodes["CA2"], grid)
+        p1, pn1 = _paper_counts("CA1", grid)
+        p2, pn2 = _paper_counts("CA2", grid)
+        rows.append(C.claim("CA2 is easier than CA1 (success over the whole grid)",
+                            f"CA2 {100 * p2 / pn2:.1f} %, CA1 {100 * p1 / pn1:.1f} % (Tables 2-3)",
+                            f"CA2 {C.fmt_rate(k2, n2)}, CA1 {C.fmt_rate(k1, n1)}",
+                            C.rate_greater(k2, n2, k1, n1, names=("CA2", "CA1"))))
+        ep2 = episodes["CA2"]
+        per = {n: _counts(ep2, [n]) for n in grid}
+        from navlab.papers import table
+
+        paper2 = table(STUDY, "table3").set_index("name")
+        rows.append(C.claim("CA2: every grid agent reaches the target in at least 98 % of episodes",
+                            f"lowest {paper2.loc[grid, 'target_reached'].min():.1f} % (Table 3)",
+                            f"lowest {min(100 * k / n for k, n in per.values()):.1f} %",
+                            C.combine({n: C.rate_at_least(k, n_, 0.98, name=n) for n, (k, n_) in per.items()},
+                                      what="agents")))
+    for s, d in DISTURBED_AGENT.items():
+        if s in episodes:
+            k1, n1 = _counts(episodes[s], [f"{d}_D1"])
+            k2, n2 = _counts(episodes[s], [f"{d}_D2"])
+            p1, _ = _paper_counts(s, [f"{d}_D1"])
+            p2, _ = _paper_counts(s, [f"{d}_D2"])
+            rows.append(C.claim(f"{s}: D2 retraining raises success under disturbance above D1 ({d})",
+                                f"D1 {p1 / 2:.1f} %, D2 {p2 / 2:.1f} % (Table {PAPER_TABLE[s][-1]})",
+                                f"D1 {C.fmt_rate(k1, n1)}, D2 {C.fmt_rate(k2, n2)}",
+                                C.rate_greater(k2, n2, k1, n1, names=("D2", "D1"))))
+    return C.claims_table(rows)
+
+
+# ------------------------------------------------------------------ the sweep
+def sweep_runs(budget: str, seeds: Sequence[int], options: dict[str, str]) -> list[SweepRun]:
+    """The grid (Table 1 agents, or ``agents=C_1_1,C_2_2``) x scenarios (``scenarios=CA1,CA2``) x seeds."""
+    budget = resolve_budget(budget)
+    scenarios = options.get("scenarios", ",".join(SCENARIOS)).split(",")
+    for sc in scenarios:
+        scenario_config(sc)  # a clear error for an unknown scenario
+    agents = options["agents"].split(",") if options.get("agents") else grid_names()
+    for a in agents:
+        reward_for(a)  # a clear error for an unknown agent name
+    return [SweepRun(f"{sc}_{a}_s{seed}_{budget}", {"scenario": sc, "agent": a, "seed": int(seed), "budget": budget})
+            for sc in scenarios for a in agents for seed in seeds]
+
+
+def sweep_run_one(params: dict) -> dict:
+    """One sweep run: train one PPO agent, evaluate it on the scenario's fixed variations."""
+    t0 = time.perf_counter()
+    model = train_agent(params["scenario"], params["agent"], params["seed"], params["budget"])
+    train_s = time.perf_counter() - t0
+    ep = evaluate(model, params["scenario"], reward_for(params["agent"]),
+                  n_episodes=CONFIG.eval_episodes(params["budget"]))
+    return {"train_seconds": train_s, "episodes": ep.to_dict(orient="list")}
+
+
+def sweep_episodes(results: list[dict]) -> pd.DataFrame:
+    """Finished sweep runs as one per-episode frame (:func:`evaluate` columns plus
+    ``name`` (= agent), ``agent, scenario, seed, budget``)."""
+    frames = []
+    for r in results:
+        frame = pd.DataFrame(r["result"]["episodes"])
+        for k, v in r["params"].items():
+            frame[k] = v
+        frame["name"] = r["params"]["agent"]
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+SWEEP = Sweep(runs=sweep_runs, run_one=sweep_run_one,
+              options={"agents": "comma-separated C_i_j names (default: the 3x3 grid)",
+                       "scenarios": "comma-separated scenarios (default: CA1,CA2,CA3)"},
+              summarise=sweep_episodes)
+
+
 EXPERIMENT = Experiment(
     name=CHAPTER,
     title="PPO reward-weight trade-offs for USV collision avoidance (CA1-CA3, Tables 2-4)",
+    study=STUDY,
     run=run,
     default_seeds=default_seeds,
     train=train,
+    sweep=SWEEP,
+    key_figures=("CA1_speed_clearance", "CA1_boxplots", "CA2_ttc_pet"),
+    agent_quality=agent_success,
 )
-
-
-def check_findings(summaries: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Test the paper's headline findings on our numbers.
-
-    Args:
-        summaries: scenario -> :func:`summarise` frame (rows per agent name, outcome percentages,
-            mean velocity and minimum distance over successful episodes).
-
-    Returns:
-        One row per finding: ``finding``, ``verdict`` ("holds", "does not hold" or "not testable")
-        and ``evidence`` (the numbers behind the verdict).
-    """
-    def rate(s: str, name: str, col: str = "target_reached") -> float:
-        sm = summaries[s]
-        return float(sm.loc[sm["name"] == name, col].mean())
-
-    def verdict(ok: bool | None) -> str:
-        return "not testable" if ok is None else ("holds" if ok else "does not hold")
-
-    grid = grid_names()
-    rows = []
-    if "CA1" in summaries:
-        hi = np.mean([100 - rate("CA1", n) for n in ("C_3_1", "C_3_2")])
-        lo = np.mean([100 - rate("CA1", n) for n in ("C_1_1", "C_1_2", "C_1_3")])
-        rows.append(("CA1: high γ_OA against low γ_TC (C_3_1, C_3_2) fails more often than γ_OA = 0.1",
-                     verdict(hi > lo), f"failure {hi:.1f} % vs {lo:.1f} %"))
-        to_ex = np.mean([rate("CA1", n, "step_limit") + rate("CA1", n, "exited_workspace") for n in ("C_3_1", "C_3_2")])
-        col = np.mean([rate("CA1", n, "collision") for n in ("C_3_1", "C_3_2")])
-        rows.append(("CA1: those failures are time-outs and workspace exits, not collisions",
-                     verdict(to_ex > col if to_ex + col > 0 else None), f"time-out + exit {to_ex:.1f} %, collision {col:.1f} %"))
-        sm = summaries["CA1"].set_index("name")
-        by = {i: float(sm.loc[[n for n in grid if n.split("_")[1] == i], "min_distance"].mean()) for i in "123"}
-        finite = [i for i in "123" if np.isfinite(by[i])]
-        ok = None if len(finite) < 2 else all(by[a] < by[b] for a, b in zip(finite, finite[1:]))
-        rows.append(("CA1: a larger γ_OA keeps a larger minimum distance (successful episodes)", verdict(ok),
-                     ", ".join(f"γ_OA={[0.1, 1, 5][int(i) - 1]}: {by[i]:.1f} m" for i in "123")))
-        vel = {i: float(sm.loc[[n for n in grid if n.split("_")[1] == i], "mean_velocity"].mean()) for i in "123"}
-        finite = [i for i in "123" if np.isfinite(vel[i])]
-        ok = None if len(finite) < 2 else all(vel[a] > vel[b] for a, b in zip(finite, finite[1:]))
-        rows.append(("CA1: a larger γ_OA makes the agent slower (successful episodes)", verdict(ok),
-                     ", ".join(f"γ_OA={[0.1, 1, 5][int(i) - 1]}: {vel[i]:.2f} m/s" for i in "123")))
-    if "CA1" in summaries and "CA2" in summaries:
-        m1 = np.mean([rate("CA1", n) for n in grid])
-        m2 = np.mean([rate("CA2", n) for n in grid])
-        rows.append(("CA2 is easier than CA1 (mean success over the grid)", verdict(m2 > m1), f"CA2 {m2:.1f} %, CA1 {m1:.1f} %"))
-        allhigh = min(rate("CA2", n) for n in grid)
-        rows.append(("CA2: every grid agent reaches the target in >= 98 % of episodes", verdict(allhigh >= 98),
-                     f"lowest CA2 success {allhigh:.1f} %"))
-    for s, d in DISTURBED_AGENT.items():
-        if s in summaries:
-            d1, d2 = rate(s, f"{d}_D1"), rate(s, f"{d}_D2")
-            rows.append((f"{s}: D2 retraining raises success under disturbance above D1", verdict(d2 > d1),
-                         f"D1 {d1:.1f} %, D2 {d2:.1f} %"))
-    return pd.DataFrame(rows, columns=["finding", "verdict", "evidence"])

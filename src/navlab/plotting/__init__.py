@@ -1,19 +1,9 @@
-"""Figures. Everything draws with matplotlib's Agg backend; nothing needs a display."""
+"""Figures. Everything draws with matplotlib's Agg backend; nothing needs a display.
 
-import numpy as np
+``plotting`` depends on ``envs`` (each env draws its own ``render()`` frame in the envs layer and
+the chapter figures reuse those drawings), never the reverse; see ``shared/architecture.md``.
+"""
 
+from navlab.envs._render import figure_to_rgb
 
-def figure_to_rgb(fig) -> np.ndarray:
-    """Render a matplotlib figure to an ``(H, W, 3)`` uint8 array and close it.
-
-    Works for pyplot figures and for bare ``matplotlib.figure.Figure`` objects (which the envs'
-    ``render()`` use so that rendering never touches pyplot's global state).
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
-    canvas.draw()
-    rgb = np.asarray(canvas.buffer_rgba())[..., :3].copy()
-    plt.close(fig)  # a no-op for figures pyplot does not manage
-    return rgb
+__all__ = ["figure_to_rgb"]

@@ -7,9 +7,12 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from matplotlib.collections import LineCollection
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
+
+from navlab.envs.usv.draw import draw_episode  # the env draws its own frame; the figures reuse it
+
+__all__ = ["draw_episode", "trajectories", "boxplots", "speed_clearance", "ttc_pet", "reward_field"]
 
 MARKERS = {"1": "o", "2": "^", "3": "s"}  # gamma_OA index -> marker (as the paper's symbols)
 COLOURS = {"1": "tab:red", "2": "tab:green", "3": "tab:blue"}  # gamma_TC index -> colour
@@ -20,48 +23,6 @@ def _style(name: str) -> tuple[str, str]:
     if len(parts) >= 3:
         return MARKERS.get(parts[1], "o"), COLOURS.get(parts[2], "k")
     return "o", "k"
-
-
-def draw_episode(ax, rec: dict, show_colorbar: bool = False):
-    """Draw one episode record (:meth:`USVEnv.episode_record`) on ``ax``: workspace, buoys,
-    other vessels' tracks (grey, light = early), the WAM-V path coloured by per-step reward
-    (blue positive, red negative), start and target."""
-    R = rec["workspace_radius"]
-    ax.add_patch(_circle((0, 0), R, fill=False, ls="--", color="0.6"))
-    path, rewards = np.asarray(rec["path"]), np.asarray(rec["rewards"])
-    opath = np.asarray(rec["obstacle_path"])
-    nb = rec["n_buoys"]
-    if opath.ndim == 3 and opath.shape[1]:
-        for j in range(nb):
-            ax.add_patch(_circle(opath[0, j], rec["buoy_radius"] * 2, color="orange"))
-        for j in range(nb, opath.shape[1]):
-            tr = opath[:, j, :]
-            ax.scatter(tr[:, 0], tr[:, 1], c=np.linspace(0.85, 0.3, len(tr)), cmap="gray", vmin=0, vmax=1, s=4)
-    lc = None
-    if len(path) > 1 and len(rewards):
-        segs = np.stack([path[:-1], path[1:]], axis=1)
-        vmax = max(float(np.max(np.abs(rewards[:-1]))) if len(rewards) > 1 else 0.1, 1e-3)
-        lc = LineCollection(segs, cmap="coolwarm_r", norm=TwoSlopeNorm(0.0, -vmax, vmax), linewidth=2)
-        lc.set_array(np.asarray(rewards[: len(segs)]))
-        ax.add_collection(lc)
-    ax.plot(*rec["start"], "ks", ms=5)
-    ax.add_patch(_circle(rec["target"], rec["target_radius"], fill=False, color="green"))
-    ax.plot(*rec["target"], "g*", ms=10)
-    lim = min(R, 110.0) if rec["scenario"] != "CA3" else 150.0
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    if show_colorbar and lc is not None:
-        ax.figure.colorbar(lc, ax=ax, label="reward per step")
-    return lc
-
-
-def _circle(c, r, **kw):
-    from matplotlib.patches import Circle
-
-    return Circle(tuple(c), r, **kw)
 
 
 def trajectories(records: Sequence[dict], title: str = "", ncols: int = 4) -> Figure:

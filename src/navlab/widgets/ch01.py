@@ -15,7 +15,7 @@ from navlab.agents.tabular import ALGORITHMS, TabularResult
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.gridworld import GridRewards, GridWorld
 from navlab.experiments.ch01 import SETUPS
-from navlab.plotting.gridworld import plot_grid, plot_learning_curves
+from navlab.plotting.ch01 import plot_grid, plot_learning_curves
 
 # Episodes the panel trains for, per budget (a click should answer in seconds).
 PANEL_EPISODES = PerBudget(smoke=150, quick=800, full=3000)
@@ -130,5 +130,6 @@ def panel(budget: str | None = None):
     rewards_box = W.VBox([W.HTML("<b>reward rules</b>")] + [sliders[k] for k in ("step", "obstacle", "goal", "cliff")])
     hp_box = W.VBox([W.HTML("<b>learning</b>")] + [sliders[k] for k in ("alpha", "gamma", "epsilon")] + [episodes])
     ui = W.VBox([W.HBox([map_choice, seed, button]), W.HBox([rewards_box, hp_box]), out])
+    ui.add_class("navlab-panel")  # the browser test finds panels by this class (CONTRIBUTING.md)
     ui.train = _train
     return ui

@@ -1,5 +1,5 @@
-"""Widget panel of chapter 03 and the exercise checks. Every callback is a plain function (tests call
-them directly); :func:`panel` only wires them to ipywidgets.
+"""Widget panel of chapter 03. Every callback is a plain function (tests call them directly);
+:func:`panel` only wires them to ipywidgets. The exercise checks are in :mod:`navlab.exercises.ch03`.
 
 The panel: an ω2 slider (ω1 = 1 − ω2, the Eq. 6 trade-off), the position of one base station, the
 start, and a "short retrain" button. Moving the slider picks the pretrained policies trained at
@@ -13,19 +13,17 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
-import numpy as np
-
-from navlab.envs.connectivity_city import GOAL, START_POINTS, default_scene
-from navlab.envs.radio import BaseStation, Building, RadioParams, Scene, heatmap, sinr_db
+from navlab.envs.connectivity_city import START_POINTS, default_scene
+from navlab.envs.radio import Scene, heatmap
 from navlab.experiments import ch03
 
 OMEGA2_CHOICES = tuple(w2 for _, w2 in ch03.OMEGA_SETTINGS)
-NOT_ATTEMPTED = "not attempted yet: fill in the cell above and run this check again"
 _AGENTS: dict[tuple[str, int, tuple[float, float]], Any] = {}
 
 
 def pretrained_agent(algorithm: str, seed: int, omega: tuple[float, float]):
-    """The shipped agent (loaded once per session, with the env-parameter check of ``load_agent``)."""
+    """The pretrained agent (user-trained first, else shipped), loaded once per session with the
+    env-parameter check of ``ch03.load_agent`` and kept in a module-level cache."""
     key = (algorithm, int(seed), tuple(omega))
     if key not in _AGENTS:
         _AGENTS[key] = ch03.load_agent(algorithm, seed, omega)
@@ -171,72 +169,5 @@ def panel(budget: str = "quick"):  # pragma: no cover - UI wiring only; callback
         w.observe(redraw, names="value")
     retrain.on_click(on_retrain)
     redraw()
-    return W.VBox([W.HBox([w2, start]), W.HBox([bs_i, bx, by, retrain]), out])
+    return W.VBox([W.HBox([w2, start]), W.HBox([bs_i, bx, by, retrain]), out]).add_class("navlab-panel")
 
-
-# --------------------------------------------------------------------------- exercises
-def octile_length(start: Sequence[float], goal: Sequence[float], step: float = 30.0) -> float:
-    """Shortest length (m) of a path made of ``step``-metre moves along the 8 headings of Table 4.1
-    from ``start`` to ``goal`` ignoring the remainder below one step: the diagonal part covers
-    min(|dx|, |dy|)·√2, the rest goes straight. (The broken-line overhead of DQN.)"""
-    dx, dy = abs(goal[0] - start[0]), abs(goal[1] - start[1])
-    return math.sqrt(2) * min(dx, dy) + (max(dx, dy) - min(dx, dy))
-
-
-def check_octile_overhead(answer_m: float | None, start: int = 2) -> str:
-    """Exercise 1: the extra length (m) of the best 8-heading broken line over the straight line
-    from Table 5.1's start ``start`` to the goal centre. Raises ``AssertionError`` when off by > 1 m."""
-    if answer_m is None:
-        return NOT_ATTEMPTED
-    s = START_POINTS[int(start)]
-    expected = octile_length(s, GOAL) - math.dist(s, GOAL)
-    assert abs(float(answer_m) - expected) <= 1.0, (
-        f"not quite: {answer_m!r} m. Hint: split the move into a diagonal part and a straight part.")
-    return f"correct: the broken line is {expected:.1f} m longer than the straight {math.dist(s, GOAL):.1f} m"
-
-
-def lone_bs_scene(building_between: bool) -> Scene:
-    """A scene with one BS at (250, 250) and optionally one tall building between it and (250, 400)."""
-    blds = (Building(250.0, 330.0, 40.0, 20.0, 110.0),) if building_between else ()
-    return Scene(buildings=blds, base_stations=(BaseStation(250.0, 250.0),))
-
-
-def check_nlos_drop(answer_db: float | None) -> str:
-    """Exercise 2: by how many dB does a building between the UAV at (250, 400, 100) and the lone
-    BS at (250, 250, 20) lower the SINR? Answer from Eq. 1 by hand; the check compares with both
-    your formula's value and the radio model."""
-    if answer_db is None:
-        return NOT_ATTEMPTED
-    p = np.array([[250.0, 400.0, 100.0]])
-    model = float(sinr_db(p, lone_bs_scene(False))[0] - sinr_db(p, lone_bs_scene(True))[0])
-    r = RadioParams()
-    d = math.hypot(150.0, 80.0)
-    by_hand = 10 * (r.nlos_exponent - r.los_exponent) * math.log10(d)
-    assert abs(model - by_hand) < 1e-6, "the radio model disagrees with Eq. 1; report a bug"
-    assert abs(float(answer_db) - by_hand) <= 0.1, (
-        f"not quite: {answer_db!r} dB. Hint: only the exponent of (x² + Δγ²)^(−β/2) changes.")
-    return f"correct: {by_hand:.2f} dB = 10·(β_N − β_L)·log10({d:.1f} m)"
-
-
-def disagreement(bs_index: int, x: float, y: float, start: int = 0, omega2: float = 0.5,
-                 seed: int = 0) -> float:
-    """|avg SINR(A2C) − avg SINR(DQN)| (dB) of the pretrained agents flown from ``start`` in the city
-    with BS ``bs_index`` at (x, y)."""
-    scene = scene_with_bs(bs_index, x, y)
-    runs = fly_pretrained(omega2, start, scene, seed)
-    return abs(runs[1]["avg_sinr_db"] - runs[0]["avg_sinr_db"])
-
-
-def check_disagreement(placement: tuple[int, float, float] | None, start: int = 0) -> str:
-    """Exercise 3: ``placement = (bs_index, x, y)``, a BS placement where the pretrained DQN and A2C
-    disagree more (in average SINR from ``start``) than in the default city. Raises
-    ``AssertionError`` otherwise."""
-    if placement is None:
-        return NOT_ATTEMPTED
-    bs_index, x, y = placement
-    base = default_scene().base_stations[int(bs_index)]
-    ref = disagreement(bs_index, base.x, base.y, start)
-    got = disagreement(bs_index, x, y, start)
-    assert got > ref, (f"at BS {bs_index} = ({x:g}, {y:g}) they differ by {got:.2f} dB, not more than the "
-                       f"{ref:.2f} dB of the default city. Hint: put the BS near one path but not the other.")
-    return f"correct: {got:.2f} dB apart (default city: {ref:.2f} dB)"

@@ -1,5 +1,6 @@
 """Widget panels of chapter 04. The callbacks are plain functions (tests call them directly);
-the ``*_panel`` functions only wire them to ipywidgets.
+the ``*_panel`` functions only wire them to ipywidgets. The exercise checks are in
+:mod:`navlab.exercises.ch04`.
 
 * :func:`reward_field` / :func:`on_reward_change`: the per-step reward (Eqs. 10-11) an agent would
   get at every position of a scenario map while moving on a given course.
@@ -95,20 +96,19 @@ def reward_panel(scenario: str = "CA1"):
     for w in s.values():
         w.observe(redraw, names="value")
     redraw()
-    return W.VBox([W.HBox(list(s.values())[:3]), W.HBox(list(s.values())[3:]), out])
+    return W.VBox([W.HBox(list(s.values())[:3]), W.HBox(list(s.values())[3:]), out]).add_class("navlab-panel")
 
 
-def compare_agents(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0,
-                   folder=None) -> tuple[object, pd.DataFrame]:
-    """Pretrained agents side by side on the same ``n_episodes`` evaluation variations.
+def evaluate_side_by_side(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0
+                          ) -> tuple[dict[str, list[dict]], pd.DataFrame]:
+    """Pretrained agents (user-trained first, else shipped) evaluated on the same ``n_episodes``
+    evaluation variations of ``scenario``.
 
-    Returns ``(figure, metrics)``: one row of trajectories per agent and a table with outcome
-    percentages, mean velocity and minimum distance per agent.
+    Returns ``(paths, metrics)``: per agent the recorded episodes (``ch04.evaluate``'s
+    ``keep_paths``), and :func:`navlab.experiments.ch04.summarise`'s table (outcome percentages,
+    mean velocity and minimum distance per agent).
     """
-    from matplotlib.figure import Figure
-
     from navlab.experiments import ch04
-    from navlab.plotting.ch04 import draw_episode
 
     names = list(names)
     if not names:
@@ -117,33 +117,53 @@ def compare_agents(names: Sequence[str], scenario: str = "CA1", n_episodes: int 
         raise ValueError("n_episodes must be >= 1")
     frames, recs = [], {}
     for n in names:
-        model = ch04.load_agent(scenario, n, seed, folder)
+        model = ch04.load_agent(scenario, n, seed)
         ep = ch04.evaluate(model, scenario, ch04.reward_for(n), n_episodes, keep_paths=n_episodes)
         recs[n] = ep.attrs["paths"]
         ep.attrs = {}
         ep.insert(0, "seed", seed)
         ep.insert(0, "name", n)
         frames.append(ep)
-    metrics = ch04.summarise(pd.concat(frames, ignore_index=True))
-    k = min(n_episodes, 4)
+    return recs, ch04.summarise(pd.concat(frames, ignore_index=True))
+
+
+def side_by_side_figure(paths: dict[str, list[dict]], max_episodes: int = 4):
+    """One row of trajectories per agent (at most ``max_episodes`` columns)."""
+    from matplotlib.figure import Figure
+
+    from navlab.plotting.ch04 import draw_episode
+
+    names = list(paths)
+    k = min(max(len(p) for p in paths.values()), max_episodes)
     fig = Figure(figsize=(2.8 * k, 2.9 * len(names)))
     for r, n in enumerate(names):
-        for c in range(k):
+        for c in range(min(k, len(paths[n]))):
             ax = fig.add_subplot(len(names), k, r * k + c + 1)
-            draw_episode(ax, recs[n][c])
+            draw_episode(ax, paths[n][c])
             ax.set_title(f"{n}, ep {c}", fontsize=8)
             ax.tick_params(labelsize=6)
             ax.set_xlabel("")
             ax.set_ylabel("")
     fig.tight_layout()
-    return fig, metrics
+    return fig
 
 
-def on_agents_change(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0, folder=None):
+def compare_agents(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0
+                   ) -> tuple[object, pd.DataFrame]:
+    """Pretrained agents side by side on the same ``n_episodes`` evaluation variations.
+
+    Returns ``(figure, metrics)``: :func:`side_by_side_figure` of :func:`evaluate_side_by_side`
+    and its metrics table.
+    """
+    paths, metrics = evaluate_side_by_side(names, scenario, n_episodes, seed)
+    return side_by_side_figure(paths), metrics
+
+
+def on_agents_change(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0):
     """Picker callback: ``(figure, metrics)`` or a message when nothing is picked."""
     if not names:
         return "pick one or more agents"
-    return compare_agents(names, scenario=scenario, n_episodes=n_episodes, seed=seed, folder=folder)
+    return compare_agents(names, scenario=scenario, n_episodes=n_episodes, seed=seed)
 
 
 def agent_picker_panel(scenario: str = "CA1", n_episodes: int = 4, seed: int = 0):
@@ -170,42 +190,5 @@ def agent_picker_panel(scenario: str = "CA1", n_episodes: int = 4, seed: int = 0
     pick.observe(redraw, names="value")
     scen.observe(redraw, names="value")
     redraw()
-    return W.VBox([W.HBox([pick, scen]), out])
+    return W.VBox([W.HBox([pick, scen]), out]).add_class("navlab-panel")
 
-
-# ------------------------------------------------------------------ exercise checks
-def check_penalty_balance(gamma_oa_answer: float | None, distance: float = 20.0, gamma_tc: float = 0.05,
-                          beta: float = 25.0) -> str:
-    """Exercise 1: the gamma_OA at which one buoy at ``distance`` costs as much per step as the best
-    target-course reward (chi_T = 0) earns. Returns a message; raises AssertionError when wrong."""
-    if gamma_oa_answer is None:
-        return "not answered yet: set gamma_oa_answer to a number"
-    cfg = RewardConfig(gamma_oa=float(gamma_oa_answer), gamma_tc=gamma_tc, beta=beta)
-    t = reward_terms(0.0, [distance], cfg)
-    assert abs(t.target_course + t.obstacle_avoidance) < 1e-3 * gamma_tc, (
-        f"with gamma_OA = {gamma_oa_answer:g}: R_TC = {t.target_course:.4f}, R_OA = {t.obstacle_avoidance:.4f}; "
-        "they should cancel (Eqs. 10 and 11 at chi_T = 0)")
-    return f"correct: gamma_OA = {gamma_oa_answer:.4f} balances R_TC = {t.target_course:.4f} at {distance:g} m"
-
-
-def check_ca1_choice(name: str | None, summary: pd.DataFrame, threshold: float = 90.0) -> str:
-    """Exercise 2: a Table 1 agent whose measured CA1 success (``summary`` from
-    :func:`navlab.experiments.ch04.summarise`) is at least ``threshold`` percent."""
-    if name is None:
-        return "not answered yet: set MY_CA1_CHOICE to a name like 'C_1_2'"
-    rows = summary[summary["name"] == name]
-    assert len(rows), f"{name!r} is not in the evaluated table; pick one of {list(summary['name'])}"
-    rate = float(rows["target_reached"].mean())
-    assert rate >= threshold, f"{name} reached the target in {rate:.1f} % of our episodes (< {threshold:g} %)"
-    return f"correct: {name} reached the target in {rate:.1f} % of our CA1 episodes"
-
-
-def prediction_error(predicted: tuple[float, float] | None, measured: tuple[float, float]) -> str:
-    """Exercise 3: compare a predicted (min distance [m], mean velocity [m/s]) point with the measured one."""
-    if predicted is None:
-        return "not answered yet: set MY_PREDICTION = (min_distance_m, mean_velocity_mps)"
-    pd_, pv = (float(x) for x in predicted)
-    md, mv = (float(x) for x in measured)
-    assert pd_ > 0 and pv > 0, "a prediction needs a positive distance and velocity"
-    return (f"predicted ({pd_:.1f} m, {pv:.2f} m/s), measured ({md:.1f} m, {mv:.2f} m/s): "
-            f"errors {abs(pd_ - md):.1f} m and {abs(pv - mv):.2f} m/s")

@@ -22,6 +22,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from navlab.envs import _validate as check
+
 
 @dataclass(frozen=True)
 class ThrusterLayout:
@@ -34,6 +36,10 @@ class ThrusterLayout:
     x: tuple[float, float, float] = (-2.37, -2.37, 0.5)
     y: tuple[float, float, float] = (1.03, -1.03, 0.0)
     alpha: tuple[float, float, float] = (0.0, 0.0, np.pi / 2)
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "alpha"):
+            check.set_field(self, name, check.numbers("ThrusterLayout", name, getattr(self, name), 3))
 
     def b_matrix(self, delta: np.ndarray) -> np.ndarray:
         """B(delta), shape (3, 3): column i is the wrench of one newton from thruster i."""
@@ -55,6 +61,17 @@ class AllocationParams:
     d_delta_max: float = 0.05  # rad per allocation call, |delta - delta0| <= d_delta_max
     w_u: float = 1e-4  # W_i(u) = w_u u^2 (not given in the paper)
     layout: ThrusterLayout = field(default_factory=ThrusterLayout)
+
+    def __post_init__(self) -> None:
+        o = "AllocationParams"
+        for name in ("q", "omega", "w_u"):
+            check.number(o, name, getattr(self, name), low=0.0)
+        check.number(o, "u_max", self.u_max, low=0.0, low_open=True)
+        check.number(o, "u_min", self.u_min, high=0.0)
+        check.number(o, "delta_max", self.delta_max, low=0.0, high=np.pi)
+        check.number(o, "d_delta_max", self.d_delta_max, low=0.0, low_open=True)
+        if not isinstance(self.layout, ThrusterLayout):
+            raise TypeError(f"{o}.layout must be a ThrusterLayout, got {type(self.layout).__name__}")
 
     def as_dict(self) -> dict:
         d = asdict(self)

@@ -18,9 +18,15 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from navlab.envs import _validate as check
+
 
 @dataclass(frozen=True)
 class DisturbanceParams:
+    """Wind and wave parameters (§2.2.4 for wind mean/variance and wave period/gain; the rest are
+    our choices). Validated on construction: every field a finite number, speeds, variances,
+    areas, forces and the gain >= 0, time constants and the period > 0."""
+
     wind_mean: float = 6.0  # m/s
     wind_variance: float = 6.0  # (m/s)^2
     wind_tau_s: float = 10.0  # s, gust time constant (our choice)
@@ -33,6 +39,15 @@ class DisturbanceParams:
     wave_force: float = 40.0  # N amplitude of each wave component at gain 1 (our choice)
     wave_drift: float = 10.0  # N mean drift force at gain 1 (our choice)
 
+    def __post_init__(self) -> None:
+        o = "DisturbanceParams"
+        for name in ("wind_mean", "wind_variance", "cx_ax", "cy_ay", "wave_gain", "wave_force"):
+            check.number(o, name, getattr(self, name), low=0.0)
+        for name in ("wind_tau_s", "rho_air", "wave_period"):
+            check.number(o, name, getattr(self, name), low=0.0, low_open=True)
+        for name in ("cn_l", "wave_drift"):
+            check.number(o, name, getattr(self, name))
+
     def as_dict(self) -> dict:
         return {k: float(v) for k, v in asdict(self).items()}
 
@@ -41,6 +56,8 @@ class Disturbance:
     """Wind + waves for one episode; :meth:`force` gives the body-frame wrench at time t."""
 
     def __init__(self, params: DisturbanceParams, rng: np.random.Generator) -> None:
+        if not isinstance(params, DisturbanceParams):
+            raise TypeError(f"params must be a DisturbanceParams, got {type(params).__name__}")
         self.p = params
         self.rng = rng
         self.wind_dir = rng.uniform(-np.pi, np.pi)
@@ -50,10 +67,15 @@ class Disturbance:
         self.omegas = 2 * np.pi / (params.wave_period * np.array([0.8, 1.0, 1.25]))
 
     def wind_speed(self) -> float:
+        """Wind speed (m/s): ``wind_mean`` plus the gust, floored at 0."""
         return max(0.0, self.p.wind_mean + self.gust)
 
     def advance(self, dt: float) -> None:
-        """Step the gust process by ``dt`` seconds (exact OU discretisation)."""
+        """Step the gust process by ``dt`` seconds (exact OU discretisation:
+        ``g <- a g + sqrt(var (1 - a^2)) N(0, 1)`` with ``a = exp(-dt / tau)``, so the gust keeps
+        mean 0, variance ``wind_variance`` and autocorrelation ``exp(-lag / tau)``)."""
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 seconds, got {dt!r}")
         a = np.exp(-dt / self.p.wind_tau_s)
         sd = np.sqrt(self.p.wind_variance * (1 - a * a))
         self.gust = a * self.gust + sd * self.rng.normal()

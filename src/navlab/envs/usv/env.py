@@ -12,11 +12,17 @@
   sorted nearest first; absent ones sit "far away" (distance 2 x workspace radius, zeros elsewhere).
 * Reward (Eqs. 9-12) from :func:`navlab.envs.usv.reward.reward_terms`.
 * Collisions are detected by pymunk collision handlers (hull vs. buoy/vessel shapes).
+* Episode end: terminated on a collision, on reaching the target (``target_radius``) or on leaving
+  the workspace; truncated at the scenario's ``max_steps``.
+
+Registered as ``gymnasium.make("navlab/USV-CA1-v0")`` (and ``-CA2-``, ``-CA3-``); other
+:class:`USVParams` fields as keywords (``allocation="slsqp"``, ``disturbance=True``, ...).
+``step()`` and ``render()`` before ``reset()`` raise ``RuntimeError`` (there is no sea yet).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 import math
 from typing import Any
 
@@ -25,6 +31,7 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
+from navlab.envs import _validate as check
 from navlab.envs.usv.allocation import AllocationParams, ThrustAllocator
 from navlab.envs.usv.disturbances import Disturbance, DisturbanceParams
 from navlab.envs.usv.reward import RewardConfig, reward_terms
@@ -53,13 +60,31 @@ class HullParams:
     n_r: float = 400.0
     n_rr: float = 200.0
 
+    def __post_init__(self) -> None:
+        for name in ("mass", "izz", "length", "beam"):
+            check.number("HullParams", name, getattr(self, name), low=0.0, low_open=True)
+        for name in ("x_u", "x_uu", "y_v", "y_vv", "n_r", "n_rr"):
+            check.number("HullParams", name, getattr(self, name), low=0.0)
+
     def as_dict(self) -> dict:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
+#: ``USVParams`` fields that :meth:`USVParams.as_dict` records under another key (the key the
+#: shipped agents' records use): field -> key.
+AS_DICT_RENAMED = {"vessel_length": "vessel_size", "vessel_beam": "vessel_size"}
+
+
 @dataclass(frozen=True)
 class USVParams:
-    """Everything that defines the problem an agent is trained on (recorded with pretrained agents)."""
+    """Everything that defines the problem an agent is trained on (recorded with pretrained agents).
+
+    Validated on construction (a ``ValueError`` naming the field): the scenario is one of CA1-CA3,
+    ``allocation`` is ``"slsqp"`` or ``"direct"``, ``disturbance`` a bool, ``dt_agent`` and the radii
+    and sizes finite and > 0, ``n_substeps`` an integer >= 1, ``tau_max`` three finite numbers > 0;
+    ``reward``, ``hull``, ``thrust`` and ``disturbance_params`` are the dataclasses named (each
+    validates its own fields).
+    """
 
     scenario: str = "CA1"
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -77,31 +102,48 @@ class USVParams:
     disturbance_params: DisturbanceParams = field(default_factory=DisturbanceParams)
 
     def __post_init__(self) -> None:
-        scenario_config(self.scenario)  # raises on an unknown scenario
+        o = "USVParams"
+        check.set_field(self, "scenario", scenario_config(self.scenario).name)  # raises on an unknown scenario
         if self.allocation not in ("slsqp", "direct"):
             raise ValueError(f"allocation must be 'slsqp' or 'direct', got {self.allocation!r}")
-        if not isinstance(self.reward, RewardConfig):
-            raise TypeError("reward must be a RewardConfig")
-        if self.dt_agent <= 0 or self.n_substeps < 1:
-            raise ValueError("dt_agent must be > 0 and n_substeps >= 1")
+        check.set_field(self, "disturbance", check.flag(o, "disturbance", self.disturbance))
+        for name, kind in (("reward", RewardConfig), ("hull", HullParams), ("thrust", AllocationParams),
+                           ("disturbance_params", DisturbanceParams)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"{o}.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        try:
+            check.number(o, "dt_agent", self.dt_agent, low=0.0, low_open=True)
+            check.integer(o, "n_substeps", self.n_substeps, low=1)
+        except ValueError as err:
+            raise ValueError(f"dt_agent must be > 0 and n_substeps >= 1: {err}") from None
+        for name in ("target_radius", "buoy_radius", "vessel_length", "vessel_beam"):
+            check.number(o, name, getattr(self, name), low=0.0, low_open=True)
+        check.set_field(self, "tau_max", check.numbers(o, "tau_max", self.tau_max, 3, low=0.0, low_open=True))
 
     def as_dict(self) -> dict:
-        return {
-            "scenario": self.scenario,
-            "reward": self.reward.as_dict(),
-            "allocation": self.allocation,
-            "disturbance": bool(self.disturbance),
-            "dt_agent": self.dt_agent,
-            "n_substeps": self.n_substeps,
-            "target_radius": self.target_radius,
-            "buoy_radius": self.buoy_radius,
-            "vessel_size": [self.vessel_length, self.vessel_beam],
-            "tau_max": list(self.tau_max),
-            "hull": self.hull.as_dict(),
-            "thrust": self.thrust.as_dict(),
-            "disturbance_params": self.disturbance_params.as_dict() if self.disturbance else None,
-            "scenario_config": scenario_config(self.scenario).as_dict(),
-        }
+        """Every field, JSON-able (recorded with pretrained agents and compared on loading).
+
+        Generated from the fields, so a new field is recorded: nested dataclasses through their
+        own ``as_dict``, tuples as lists. Three rules keep the records' layout: ``vessel_length``
+        and ``vessel_beam`` are recorded together as ``vessel_size``; ``disturbance_params`` is
+        ``None`` when ``disturbance`` is off (the parameters are then not in force); and
+        ``scenario_config`` adds the scenario's geometry and limits.
+        """
+        out: dict = {}
+        for f in fields(self):
+            if f.name in AS_DICT_RENAMED:
+                continue
+            value = getattr(self, f.name)
+            if is_dataclass(value):
+                value = value.as_dict() if hasattr(value, "as_dict") else asdict(value)
+            elif isinstance(value, tuple):
+                value = list(value)
+            out[f.name] = value
+        out["vessel_size"] = [self.vessel_length, self.vessel_beam]
+        if not self.disturbance:
+            out["disturbance_params"] = None
+        out["scenario_config"] = scenario_config(self.scenario).as_dict()
+        return out
 
 
 def _wrap(a: np.ndarray | float) -> np.ndarray | float:
@@ -138,8 +180,12 @@ class USVEnv(gym.Env):
             raise TypeError("give either params or keyword overrides, not both")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if curriculum_episodes < 0:
-            raise ValueError("curriculum_episodes must be >= 0")
+        if not isinstance(params, USVParams):
+            raise TypeError(f"params must be a USVParams, got {type(params).__name__}")
+        try:
+            check.integer("USVEnv", "curriculum_episodes", curriculum_episodes, low=0)
+        except ValueError as err:
+            raise ValueError(f"curriculum_episodes must be >= 0: {err}") from None
         self.params = params
         self.cfg: ScenarioConfig = scenario_config(params.scenario)
         self.render_mode = render_mode
@@ -282,10 +328,14 @@ class USVEnv(gym.Env):
         return u, delta
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One agent step of ``dt_agent`` seconds.
+
+        Raises ``ValueError`` for an action outside ``action_space`` (NaN or infinity, a shape other
+        than (3,), a value outside [-1, 1]) and ``RuntimeError`` before the first ``reset()``.
+        """
         if self.space is None:
             raise RuntimeError("call reset() before step()")
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be finite, got {action}")
+        action = check.box_action(self.action_space, action)
         p, h = self.params, self.params.hull
         u, delta = self._thrust(action)
         lay = p.thrust.layout
@@ -358,23 +408,24 @@ class USVEnv(gym.Env):
 
     # ---------------------------------------------------------------- render
     def render(self) -> np.ndarray | None:
+        """An ``(H, W, 3)`` uint8 frame: workspace, obstacles, the path coloured by reward, the
+        return so far (``None`` unless ``render_mode="rgb_array"``).
+
+        Raises ``RuntimeError`` before the first ``reset()``: the scenario variation (start, target,
+        obstacles) is drawn at reset, so there is nothing to draw yet.
+        """
         if self.render_mode != "rgb_array":
             return None
-        from matplotlib.figure import Figure
+        if self.space is None:
+            raise RuntimeError("call reset() before render(): the start, target and obstacles are drawn at reset")
+        from navlab.envs.usv.draw import render_frame  # matplotlib only when drawing
 
-        from navlab.plotting import figure_to_rgb
-        from navlab.plotting.ch04 import draw_episode  # local import: only rendering needs matplotlib
-
-        fig = Figure(figsize=(5, 5), dpi=80)
-        ax = fig.add_subplot(111)
-        draw_episode(ax, self.episode_record(), show_colorbar=True)
-        last = self.rewards[-1] if self.rewards else 0.0
-        ax.set_title(f"{self.cfg.name}  t = {self.steps} s  reward {last:+.3f}  return {sum(self.rewards):+.2f}", fontsize=9)
-        fig.tight_layout()
-        return figure_to_rgb(fig)
+        return render_frame(self)
 
     def episode_record(self) -> dict:
         """The episode so far: paths, per-step rewards, obstacles (plain arrays, for plotting)."""
+        if self.space is None:
+            raise RuntimeError("call reset() before episode_record(): no episode has started")
         return {
             "scenario": self.cfg.name,
             "workspace_radius": self.cfg.workspace_radius,

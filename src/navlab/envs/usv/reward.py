@@ -63,13 +63,19 @@ class RewardConfig:
 
     @classmethod
     def from_name(cls, name: str) -> "RewardConfig":
-        """The weights of the study's agent ``"C_i_j"`` (Table 1), e.g. ``"C_3_1"``."""
-        parts = str(name).split("_")
-        if len(parts) < 3 or parts[0] != "C" or not parts[1].isdigit() or not parts[2].isdigit():
-            raise RewardConfigError(f"agent name must look like 'C_i_j' with i, j in 1..3, got {name!r}")
+        """The weights of the study's agent ``"C_i_j"`` (Table 1), e.g. ``"C_3_1"``.
+
+        Exactly ``C_i_j`` with i, j in 1..3; anything else (``"C_1_1_junk"``, ``"C_2_1_D2"``: strip
+        a training-variant suffix first) raises :class:`RewardConfigError`.
+        """
+        parts = str(name).split("_") if isinstance(name, str) else []
+        if len(parts) != 3 or parts[0] != "C" or not parts[1].isdigit() or not parts[2].isdigit():
+            raise RewardConfigError(f"agent name must be exactly 'C_i_j' with i, j in 1..3 (Table 1), "
+                                    f"got {name!r}; valid names: {', '.join(grid_names())}")
         i, j = int(parts[1]), int(parts[2])
         if not (1 <= i <= 3 and 1 <= j <= 3):
-            raise RewardConfigError(f"agent name {name!r}: i and j must be in 1..3 (Table 1)")
+            raise RewardConfigError(f"agent name {name!r}: i and j of 'C_i_j' must be in 1..3 (Table 1); "
+                                    f"valid names: {', '.join(grid_names())}")
         return cls(gamma_oa=GAMMA_OA_GRID[i - 1], gamma_tc=GAMMA_TC_GRID[j - 1])
 
     def as_dict(self) -> dict[str, float]:

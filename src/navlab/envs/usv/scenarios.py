@@ -11,6 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from navlab.envs import _validate as check
+
 SCENARIOS: tuple[str, ...] = ("CA1", "CA2", "CA3")
 
 
@@ -43,13 +45,38 @@ class ScenarioConfig:
     max_steps: int = 300
     n_slots: int = 3
 
+    def __post_init__(self) -> None:
+        o = "ScenarioConfig"
+        check.choice(o, "name", self.name, SCENARIOS)
+        for name in ("start_radius", "second_vessel_radius", "workspace_radius"):
+            check.number(o, name, getattr(self, name), low=0.0, low_open=True)
+        for name in ("buoy_ring", "stop_distance", "second_vessel_course_dev_deg"):
+            check.number(o, name, getattr(self, name), low=0.0)
+        lo, hi = (check.integer(o, f"n_buoys[{i}]", v, low=0, high=5)
+                  for i, v in enumerate(check.sequence(o, "n_buoys", self.n_buoys, 2)))
+        if lo > hi:
+            raise ValueError(f"{o}.n_buoys must be (min, max) with min <= max, got {self.n_buoys!r}")
+        check.set_field(self, "n_buoys", (lo, hi))
+        check.integer(o, "n_vessels", self.n_vessels, low=0)
+        check.integer(o, "max_steps", self.max_steps, low=1)
+        check.integer(o, "n_slots", self.n_slots, low=1)
+        sector = check.numbers(o, "vessel_sector_deg", self.vessel_sector_deg, 2)
+        speed = check.numbers(o, "vessel_speed", self.vessel_speed, 2, low=0.0)
+        for name, (a, b) in (("vessel_sector_deg", sector), ("vessel_speed", speed)):
+            if a > b:
+                raise ValueError(f"{o}.{name} must be (min, max) with min <= max, got {(a, b)!r}")
+        check.set_field(self, "vessel_sector_deg", sector)
+        check.set_field(self, "vessel_speed", speed)
+
     def as_dict(self) -> dict:
         return asdict(self)
 
 
 def scenario_config(name: str) -> ScenarioConfig:
-    """The study's CA1, CA2 or CA3 (§2.2.4)."""
-    key = str(name).upper()
+    """The study's CA1, CA2 or CA3 (§2.2.4); any other name raises ``ValueError`` listing them."""
+    if not isinstance(name, str):
+        raise ValueError(f"unknown scenario {name!r}; valid scenarios are: {', '.join(SCENARIOS)}")
+    key = name.upper()
     if key == "CA1":
         return ScenarioConfig("CA1", n_buoys=(1, 3), n_vessels=0, workspace_radius=100.0, max_steps=300, n_slots=3)
     if key == "CA2":

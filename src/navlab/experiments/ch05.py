@@ -1,0 +1,551 @@
+"""Chapter 05: DDPG image-based visual servoing against classic IBVS, and CNN against HOG + LR/SVM
+target classifiers (Sampedro et al., §4.3.2, §4.4.2, §5.2, §5.3, Tables 2-5).
+
+Pipeline, top to bottom:
+
+1. :func:`train` (``navlab train ch05``) trains the RL-IBVS agents — the two-rate DDPG of
+   :mod:`navlab.agents.sb3.ddpg` on ``navlab/RLIBVS-v0`` — one resumable run per seed
+   (:mod:`navlab.experiments.ch05_train`), the policy chosen on fixed validation episodes, and
+   saves them through :mod:`navlab.pretrained`.
+2. :func:`rhomboid_table` runs classic IBVS (λ = 0.75, mean interaction matrix) and each RL seed on
+   the §5.3.2 rhomboid (:func:`navlab.envs.servo.rhomboid_path`) with the same lag, saturation and
+   pixel-noise seeds, and measures Table 5's metrics (:func:`tracking_metrics`) plus the smoothness
+   of the commands.
+3. :func:`lambda_sweep` runs classic IBVS over a grid of gains (the fair comparison: λ = 0.75 was
+   tuned for Gazebo, not for this simulator); :data:`SWEEP` exposes it to ``navlab sweep ch05``.
+4. :func:`static_convergence` shows noiseless classic IBVS converging exponentially and what the
+   RL policy does from the same starts.
+5. :func:`classifier_table` builds the synthetic data set, trains HOG + L2R-LR / L-SVM and the eight
+   CNNs of Table 2 on the paper's split and on a split grouped by source image, and measures
+   precision, recall, F1 and ms per image (Tables 3-4).
+6. :func:`claims` judges the paper's claims with the noise-aware rules of :mod:`navlab.claims`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from navlab import claims as C
+from navlab.budget import PerBudget, resolve_budget
+from navlab.envs.servo import ServoParams, TrackingRun, rhomboid_path, rollout_tracking
+from navlab.experiments import ch05_train as T
+from navlab.experiments.base import Experiment, ExperimentResult
+from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained
+from navlab.sweep import Sweep, SweepRun
+
+STUDY = "sampedro"
+CHAPTER = "ch05"
+PAPER_GAIN = 0.75
+NOISE_PX = 1.0
+"""Gaussian noise on each detected corner in the rhomboid runs, px (the paper's detector noise is not given)."""
+RHOMBOID_START_OFFSET = (-0.4, -0.3)
+"""Vehicle start relative to the target's first corner, m (the first of the five approaches)."""
+SS_WINDOW_S = 1.0
+"""e_ss is the mean |error| over the last second of each stop."""
+PO_MIN_STEP_PX = 2.0
+"""An approach whose initial error on an axis is below this is not used for that axis' PO."""
+NOISE_SEED_BASE = 20_000
+
+
+@dataclass(frozen=True)
+class Ch05Config:
+    """Sizes per budget (smoke: CI seconds; quick: classroom minutes; full: the paper's scale).
+
+    Attributes:
+        noise_seeds: pixel-noise realisations of the rhomboid run (the same for every controller).
+        gains: the λ grid of the classic-IBVS sweep.
+        clf_scale: classifier data-set size (1.0 = the paper's 10 000 images).
+        clf_tests: evaluation tests (the paper's 6 random splits).
+        clf_epochs: maximum CNN epochs (paper: 60, early stopping patience 5).
+        clf_patience: early-stopping patience.
+        c_grid: the C values of the 5-fold cross-validation.
+        cnns: the CNNs of Table 2 trained.
+        grouped_models: the classifiers also trained on the split grouped by source image.
+        difficulty: synthetic image difficulty.
+    """
+
+    noise_seeds: PerBudget = PerBudget(smoke=2, quick=5, full=10)
+    gains: PerBudget = PerBudget(smoke=(0.5, 0.75, 1.5, 3.0), quick=tuple(np.round(np.geomspace(0.25, 8.0, 11), 3)),
+                                 full=tuple(np.round(np.geomspace(0.25, 8.0, 16), 3)))
+    clf_scale: PerBudget = PerBudget(smoke=0.015, quick=0.03, full=1.0)
+    clf_tests: PerBudget = PerBudget(smoke=2, quick=2, full=6)
+    clf_epochs: PerBudget = PerBudget(smoke=2, quick=6, full=60)
+    clf_patience: PerBudget = PerBudget(smoke=1, quick=3, full=5)
+    c_grid: PerBudget = PerBudget(smoke=(0.01, 1.0), quick=(1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0), full=None)
+    cnns: PerBudget = PerBudget(smoke=("CNN5", "CNN6"), quick=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"),
+                                full=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"))
+    grouped_models: PerBudget = PerBudget(smoke=("CNN5", "L2R-LR"), quick=("CNN5", "L2R-LR", "L-SVM"), full=None)
+    difficulty: str = "medium"
+
+
+CONFIG = Ch05Config()
+
+
+def default_seeds(budget: str) -> list[int]:
+    return [0] if resolve_budget(budget) == "smoke" else [0, 1, 2]
+
+
+def params() -> ServoParams:
+    """The chapter's simulator parameters (training and evaluation)."""
+    return ServoParams()
+
+
+# ------------------------------------------------------------------------------------------ agents
+def agent(seed: int) -> str:
+    return agent_name("ddpg", f"seed{int(seed)}")
+
+
+def _command(budget: str, seed: int, ship: bool) -> str:
+    return f"navlab train ch05 --budget {budget} --seed {seed}" + (" --ship" if ship else "")
+
+
+def train_agent(seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, dict[str, Any]]:
+    """Train (or resume) RL-IBVS run ``seed`` to the budget; returns ``(best policy, record extra)``."""
+    budget = resolve_budget(budget)
+    state = T.train_seed(seed, budget, progress=progress)
+    model = T.load_best(seed, budget)
+    sel = state.get("milestones", {}).get(budget, state["best"])
+    val = T.validation_score(model, params())
+    extra = {
+        "train_steps": int(T.TRAIN_STEPS(budget)), "steps_reached": int(state["steps_done"]),
+        "episodes": len([e for e in state["episodes"] if e["timestep"] <= T.TRAIN_STEPS(budget)]),
+        "selected_step": int(sel["step"]), "validation_at_selection": val,
+        "wall_s": float(sel.get("wall_s", state["wall_s"])), "resumed_at": state["resumed_at"],
+        "ddpg": state["config"],
+        "curve": [[e["timestep"], e["return"], e["q_mean"], e["q_sum"]] for e in state["episodes"]
+                  if e["timestep"] <= T.TRAIN_STEPS(budget)],
+        "eval_history": [v for v in state["validation"] if v["step"] <= T.TRAIN_STEPS(budget)],
+        "quality_floor": {"metric": "validation_centred_fraction", "min": 0.5, "episodes": T.N_VALIDATION},
+        "note": "checkpoint chosen on fixed validation starts (ch05_train.VALIDATION_SEED), never on the rhomboid",
+    }
+    return model, extra
+
+
+def get_agent(seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, Any]:
+    """The RL-IBVS agent of ``seed``: a pretrained one of this budget or larger, else trained now."""
+    budget = resolve_budget(budget)
+    return get_or_train(CHAPTER, agent(seed), env_params=T.env_params(),
+                        train_fn=lambda: train_agent(seed, budget, progress), budget=budget, seed=seed,
+                        command=_command(budget, seed, False))
+
+
+def agent_quality(record: Any, episodes: int) -> float:
+    """Fraction of the validation starts the agent centres within 10 px (its quality-floor metric)."""
+    from navlab.pretrained import load_record_model
+
+    model = load_record_model(record, T.env_params())
+    return T.validation_score(model, params())["centred"]
+
+
+def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch05",
+          ship: bool = False, force: bool = False) -> list[Path]:
+    """``navlab train ch05``: train (resume) each seed's run to the budget and save its selected policy."""
+    budget = resolve_budget(budget)
+    out = []
+    for seed in seeds:
+        model, extra = train_agent(seed, budget, progress)
+        out.append(save_pretrained(model, CHAPTER, agent(seed), command=_command(budget, seed, ship), seed=seed,
+                                   budget=budget, env_params=T.env_params(), extra=extra, ship=ship, force=force))
+    return out
+
+
+# ------------------------------------------------------------------------------------------ controllers
+def classic_controller(gain: float = PAPER_GAIN, mode: str = "mean") -> Callable:
+    from navlab.agents.ibvs import VehicleIBVS
+
+    return VehicleIBVS(params(), gain=gain, mode=mode)
+
+
+def rl_controller(model: Any) -> Callable:
+    from navlab.agents.sb3.ddpg import actor_controller
+
+    return actor_controller(model)
+
+
+# ------------------------------------------------------------------------------------------ rhomboid
+def rhomboid_run(controller: Callable, noise_seeds: Sequence[int], noise_px: float = NOISE_PX) -> TrackingRun:
+    """``controller`` on the rhomboid, one batch member per noise seed (the same seeds for every controller)."""
+    p = params()
+    path, stops = rhomboid_path(p)
+    start = path[0] + np.array(RHOMBOID_START_OFFSET)
+    starts = np.repeat(start[None], len(noise_seeds), axis=0)
+    rngs = [np.random.default_rng(NOISE_SEED_BASE + int(s)) for s in noise_seeds]
+    return rollout_tracking(controller, path, starts, p, noise_px, rngs, stops)
+
+
+def step_metrics(e: np.ndarray, stop_mask: np.ndarray, dt: float) -> tuple[float, float]:
+    """(e_ss px, PO %) of one axis averaged over the stops (the approaches of Table 5).
+
+    For each stop: ``e_ss`` = mean |e| over its last :data:`SS_WINDOW_S`; PO = the largest excursion
+    past zero, opposite in sign to the error when the stop began, in % of that error (0 if none;
+    approaches starting under :data:`PO_MIN_STEP_PX` are skipped).
+    """
+    n = int(round(SS_WINDOW_S / dt))
+    ess, po = [], []
+    for k in sorted(set(stop_mask[stop_mask >= 0].tolist())):
+        idx = np.flatnonzero(stop_mask == k)
+        w = e[idx]
+        ess.append(float(np.mean(np.abs(w[-n:]))))
+        e0 = w[0]
+        if abs(e0) >= PO_MIN_STEP_PX:
+            po.append(float(max(0.0, np.max(-np.sign(e0) * w)) / abs(e0) * 100.0))
+    return float(np.mean(ess)), float(np.mean(po)) if po else float("nan")
+
+
+def tracking_metrics(run: TrackingRun, dt: float) -> pd.DataFrame:
+    """Table 5's metrics per batch member: mean/std of e_x, e_y (px), e_ss, PO, smoothness, lost."""
+    rows = []
+    for b in range(run.error_px.shape[1]):
+        ex, ey = run.error_px[:, b, 0], run.error_px[:, b, 1]
+        ss_x, po_x = step_metrics(ex, run.stop_mask, dt)
+        ss_y, po_y = step_metrics(ey, run.stop_mask, dt)
+        da = np.linalg.norm(np.diff(run.commands[:, b], axis=0), axis=1)
+        rows.append({"ex_mean_px": ex.mean(), "ex_std_px": ex.std(), "ey_mean_px": ey.mean(), "ey_std_px": ey.std(),
+                     "ex_ss_px": ss_x, "ey_ss_px": ss_y, "po_ex_pct": po_x, "po_ey_pct": po_y,
+                     "smoothness_mps_per_step": float(da.mean()), "lost": bool(run.lost[b])})
+    return pd.DataFrame(rows)
+
+
+METRICS = ["ex_mean_px", "ex_std_px", "ey_mean_px", "ey_std_px", "ex_ss_px", "ey_ss_px", "po_ex_pct", "po_ey_pct",
+           "smoothness_mps_per_step"]
+
+
+def rhomboid_table(models: Mapping[int, Any], budget: str | None = None, gain: float = PAPER_GAIN) -> tuple[pd.DataFrame, dict]:
+    """Per-run metrics of classic IBVS (one row per noise seed) and each RL seed (one row per seed and
+    noise seed); returns ``(rows, runs)`` with the raw :class:`TrackingRun` of each controller."""
+    budget = resolve_budget(budget)
+    noise = list(range(CONFIG.noise_seeds(budget)))
+    dt = params().dt
+    runs = {"classic": rhomboid_run(classic_controller(gain), noise)}
+    frames = [tracking_metrics(runs["classic"], dt).assign(approach="Classic", seed=-1, noise_seed=noise, gain=gain)]
+    for seed, model in models.items():
+        runs[f"rl{seed}"] = rhomboid_run(rl_controller(model), noise)
+        frames.append(tracking_metrics(runs[f"rl{seed}"], dt).assign(approach="RL", seed=seed, noise_seed=noise, gain=np.nan))
+    return pd.concat(frames, ignore_index=True), runs
+
+
+def table5_ours(rows: pd.DataFrame) -> pd.DataFrame:
+    """Table 5 layout: classic = mean over noise seeds; RL = mean over training seeds of their noise means."""
+    out = []
+    cl = rows[rows.approach == "Classic"]
+    out.append({"approach": f"Classic (λ={cl.gain.iloc[0]:g}, ours)", **cl[METRICS].mean().to_dict(), "n": len(cl)})
+    rl = rows[rows.approach == "RL"]
+    if len(rl):
+        per_seed = rl.groupby("seed")[METRICS].mean()
+        out.append({"approach": f"RL (ours, {len(per_seed)} seeds)", **per_seed.mean().to_dict(), "n": len(per_seed)})
+    return pd.DataFrame(out)
+
+
+# ------------------------------------------------------------------------------------------ λ sweep
+def sweep_lambda_one(p: Mapping[str, Any]) -> dict[str, Any]:
+    """One λ of the classic-IBVS sweep (top-level, for :mod:`navlab.sweep`): metrics averaged over noise seeds."""
+    noise = list(range(int(p["noise_seeds"])))
+    df = tracking_metrics(rhomboid_run(classic_controller(float(p["gain"]), str(p.get("mode", "mean"))), noise),
+                          params().dt)
+    return {"gain": float(p["gain"]), "mode": str(p.get("mode", "mean")), **{k: float(df[k].mean()) for k in METRICS},
+            "ex_std_values": df["ex_std_px"].tolist(), "ey_std_values": df["ey_std_px"].tolist(),
+            "lost": int(df["lost"].sum())}
+
+
+def lambda_sweep(budget: str | None = None, gains: Sequence[float] | None = None) -> pd.DataFrame:
+    budget = resolve_budget(budget)
+    gains = CONFIG.gains(budget) if gains is None else gains
+    return pd.DataFrame([sweep_lambda_one({"gain": g, "noise_seeds": CONFIG.noise_seeds(budget)}) for g in gains])
+
+
+def _sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str]) -> list[SweepRun]:
+    mode = options.get("mode", "mean")
+    return [SweepRun(f"gain{g:g}_{mode}", {"gain": float(g), "mode": mode, "noise_seeds": CONFIG.noise_seeds(budget)})
+            for g in CONFIG.gains(budget)]
+
+
+SWEEP = Sweep(runs=_sweep_runs, run_one=sweep_lambda_one,
+              options={"mode": "interaction-matrix estimate: current, desired or mean (default)"},
+              summarise=lambda results: pd.DataFrame(results))
+
+
+def best_gain(sweep: pd.DataFrame) -> float:
+    """The λ with the lowest mean error std over both axes (no lost runs)."""
+    ok = sweep[sweep.lost == 0]
+    return float(ok.loc[(ok.ex_std_px + ok.ey_std_px).idxmin(), "gain"])
+
+
+# ------------------------------------------------------------------------------------------ static convergence
+def static_convergence(controller: Callable, steps: int = 400) -> np.ndarray:
+    """Mean error norm (px) per step over the validation starts, static bucket, no noise: (steps,)."""
+    p = params()
+    starts = T.validation_starts(p)
+    run = rollout_tracking(controller, np.zeros((steps, 2)), starts, p, 0.0,
+                           [np.random.default_rng(0) for _ in starts])
+    return np.linalg.norm(run.error_px, axis=2).mean(axis=1)
+
+
+# ------------------------------------------------------------------------------------------ classifiers
+def _scores(y: np.ndarray, pred: np.ndarray) -> dict[str, float]:
+    from sklearn.metrics import precision_recall_fscore_support
+
+    p, r, f, _ = precision_recall_fscore_support(y, pred, labels=[1, 0], zero_division=0)
+    return {"precision_c1": p[0], "precision_c2": p[1], "recall_c1": r[0], "recall_c2": r[1], "f1_c1": f[0], "f1_c2": f[1]}
+
+
+def classifier_table(budget: str | None = None, tests: Sequence[int] | None = None, progress: bool = False) -> pd.DataFrame:
+    """Tables 3-4 ours: one row per (evaluation test, split, classifier, set) with precision/recall/F1 per class,
+    the CNN's seconds per epoch and the ms per image (HOG included for the linear models).
+
+    ``split`` is ``"paper"`` (random over augmented images, siblings leak) or ``"grouped"`` (by source image).
+    """
+    import torch
+
+    from navlab.vision import cnn as V
+    from navlab.vision import hog as H
+    from navlab.vision.synthetic import grouped_split, make_dataset, paper_split
+
+    torch.set_num_threads(1)
+    budget = resolve_budget(budget)
+    tests = list(range(CONFIG.clf_tests(budget))) if tests is None else list(tests)
+    data = make_dataset(CONFIG.clf_scale(budget), seed=0, difficulty=CONFIG.difficulty)
+    feats = H.hog_features(data.images)
+    c_grid = CONFIG.c_grid(budget) or H.C_GRID_PAPER
+    grouped = CONFIG.grouped_models(budget)
+    models = list(CONFIG.cnns(budget)) + list(H.LINEAR_MODELS)
+    rows = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(tests) * (len(models) + len(grouped or models)), desc="classifiers", leave=False)
+    for test in tests:
+        rng = np.random.default_rng(1000 + test)
+        splits = {"paper": paper_split(len(data), rng), "grouped": grouped_split(data.groups, rng)}
+        for split, (tr, va, te) in splits.items():
+            for name in models:
+                if split == "grouped" and grouped is not None and name not in grouped:
+                    continue
+                row = {"test": test, "split": split, "classifier": name, "n_train": len(tr), "n_test": len(te)}
+                if name in H.LINEAR_MODELS:
+                    t0 = time.perf_counter()
+                    model, c = H.fit_linear(name, feats[np.r_[tr, va]], data.labels[np.r_[tr, va]], c_grid, seed=test)
+                    row.update(C=c, fit_s=time.perf_counter() - t0, train_s_per_epoch=np.nan)
+                    pred_tr, pred_te = model.predict(feats[tr]), model.predict(feats[te])
+                    ms = H.time_per_image(model, data.images[te])
+                else:
+                    spec = V.TABLE2[name]
+                    x = V.prepare(data.images, spec.channels)
+                    model, hist = V.train_cnn(spec, x[tr], data.labels[tr], x[va], data.labels[va], seed=test,
+                                              max_epochs=CONFIG.clf_epochs(budget), patience=CONFIG.clf_patience(budget))
+                    row.update(C=np.nan, epochs=len(hist), train_s_per_epoch=float(np.mean([h["seconds"] for h in hist])))
+                    pred_tr, pred_te = V.predict(model, x[tr]), V.predict(model, x[te])
+                    ms = V.time_per_image(model, data.images[te], spec.channels)
+                rows.append({**row, "set": "train", **_scores(data.labels[tr], pred_tr), "ms_per_image": np.nan})
+                rows.append({**row, "set": "test", **_scores(data.labels[te], pred_te), "ms_per_image": ms})
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    return pd.DataFrame(rows)
+
+
+SCORE_COLS = ["precision_c1", "precision_c2", "recall_c1", "recall_c2", "f1_c1", "f1_c2"]
+
+
+def table4_ours(clf: pd.DataFrame, split: str = "paper", which: str = "test") -> pd.DataFrame:
+    """Mean over evaluation tests, Table 3/4 layout (``which`` = "train" or "test")."""
+    d = clf[(clf.split == split) & (clf.set == which)]
+    extra = "ms_per_image" if which == "test" else "train_s_per_epoch"
+    order = [m for m in ["CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8", "L2R-LR", "L-SVM"]
+             if m in set(d.classifier)]
+    return d.groupby("classifier")[SCORE_COLS + [extra]].mean().loc[order].reset_index()
+
+
+def tradeoff_distance(tab: pd.DataFrame) -> pd.Series:
+    """Fig. 8's criterion: distance to (time 0, F1 1) after min-max normalising time and mean F1."""
+    t = tab["ms_per_image"].to_numpy(float)
+    f = tab[["f1_c1", "f1_c2"]].mean(axis=1).to_numpy(float)
+    tn = (t - t.min()) / max(t.max() - t.min(), 1e-12)
+    fn = (f - f.min()) / max(f.max() - f.min(), 1e-12)
+    return pd.Series(np.hypot(tn, 1 - fn), index=tab["classifier"].to_numpy())
+
+
+# ------------------------------------------------------------------------------------------ claims
+def training_curve_stats(curve: Sequence[Sequence[float]]) -> dict[str, float]:
+    """From ``[[timestep, return, q_mean, q_sum], ...]``: late return (last 20 % of episodes) and
+    Q early (episodes 10-30 %) vs late (last 20 %)."""
+    arr = np.asarray(curve, float)
+    n = len(arr)
+    if n < 10:
+        return {"late_return": np.nan, "q_early": np.nan, "q_late": np.nan, "episodes": n}
+    late = arr[int(0.8 * n):]
+    early = arr[int(0.1 * n):max(int(0.3 * n), int(0.1 * n) + 1)]
+    return {"late_return": float(late[:, 1].mean()), "q_early": float(early[:, 2].mean()),
+            "q_late": float(late[:, 2].mean()), "episodes": n}
+
+
+def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarray], curves: Mapping[int, Any],
+           clf: pd.DataFrame | None) -> pd.DataFrame:
+    """The paper's claims judged on this run (see the module docstring)."""
+    out = []
+    cl = rows[rows.approach == "Classic"]
+    rl = rows[rows.approach == "RL"].groupby("seed")[METRICS].mean()
+    paper5 = "Table 5: RL 34.6 / 34.2 px vs classic 41.3 / 39.3 px"
+    if len(rl):
+        dec = C.combine({ax: C.greater(rl[f"e{ax}_std_px"], cl[f"e{ax}_std_px"], names=("RL", "classic λ=0.75"),
+                                       higher_is_better=False) for ax in "xy"}, what="axes")
+        out.append(C.claim("RL's error std is below classic IBVS's (λ = 0.75)", paper5,
+                           f"RL x {C.fmt_spread(rl.ex_std_px)}, y {C.fmt_spread(rl.ey_std_px)}; classic x "
+                           f"{C.fmt_spread(cl.ex_std_px)}, y {C.fmt_spread(cl.ey_std_px)} px", dec))
+        g = best_gain(sweep)
+        best = sweep[sweep.gain == g].iloc[0]
+        dec = C.combine({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
+                                       higher_is_better=False) for ax in "xy"}, what="axes")
+        out.append(C.claim(f"RL's error std is below the best-tuned classic IBVS on our simulator (λ = {g:g})",
+                           "not in the paper (λ = 0.75 was tuned for Gazebo)",
+                           f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px", dec))
+        dec = C.combine({ax: C.below(rl[f"e{ax}_mean_px"].abs(), 1.0, name=f"|mean e_{ax}| px") for ax in "xy"}, what="axes")
+        out.append(C.claim("RL's mean error is under 1 px", "Table 5: -0.4 / -0.9 px",
+                           f"x {C.fmt_spread(rl.ex_mean_px)}, y {C.fmt_spread(rl.ey_mean_px)} px", dec))
+        dec = C.combine({ax: C.below(rl[f"e{ax}_ss_px"], 0.5, name=f"e_{ax}(ss) px") for ax in "xy"}, what="axes")
+        out.append(C.claim("RL's steady-state error is under 0.5 px", "Table 5: 0.22 / 0.12 px",
+                           f"x {C.fmt_spread(rl.ex_ss_px)}, y {C.fmt_spread(rl.ey_ss_px)} px; classic "
+                           f"{cl.ex_ss_px.mean():.2f} / {cl.ey_ss_px.mean():.2f} px", dec))
+        dec = C.greater(rl.smoothness_mps_per_step, cl.smoothness_mps_per_step, names=("RL", "classic λ=0.75"),
+                        higher_is_better=False)
+        out.append(C.claim("RL's commands are smoother (mean |Δa| per step)", "§5.3.2: 'slightly lower oscillatory response'",
+                           f"RL {C.fmt_spread(rl.smoothness_mps_per_step, '{:.4f}')}, classic "
+                           f"{C.fmt_spread(cl.smoothness_mps_per_step, '{:.4f}')} m/s per step", dec))
+    else:
+        for text, paper in (("RL's error std is below classic IBVS's (λ = 0.75)", paper5),
+                            ("RL's mean error is under 1 px", "Table 5"), ("RL's steady-state error is under 0.5 px", "Table 5"),
+                            ("RL's commands are smoother (mean |Δa| per step)", "§5.3.2")):
+            out.append(C.claim(text, paper, "no RL agent", C.undetermined("no RL agent was available")))
+    stats = {s: training_curve_stats(c) for s, c in curves.items()}
+    good = {s: v for s, v in stats.items() if np.isfinite(v["late_return"])}
+    if good:
+        late = [v["late_return"] for v in good.values()]
+        dec = C.combine({"return ≈ 0": C.below(np.abs(late), 10.0, name="|late return|"),
+                         "Q rises": C.greater([v["q_late"] for v in good.values()], [v["q_early"] for v in good.values()],
+                                              names=("Q late", "Q early"))}, what="parts")
+        out.append(C.claim("Training: the return settles near 0 while Q keeps rising (Fig. 10)",
+                           "Fig. 10: return ≈ 0 from episode 200; Q rises until episode 1250",
+                           f"late return {C.fmt_spread(late)}; Q early {C.fmt_spread([v['q_early'] for v in good.values()])}"
+                           f" → late {C.fmt_spread([v['q_late'] for v in good.values()])} "
+                           f"({', '.join(str(v['episodes']) for v in good.values())} episodes)", dec))
+    else:
+        out.append(C.claim("Training: the return settles near 0 while Q keeps rising (Fig. 10)", "Fig. 10",
+                           "no training curve", C.undetermined("too few recorded episodes")))
+    if "classic" in conv:
+        final_c = float(conv["classic"][-20:].mean())
+        rl_final = [float(v[-20:].mean()) for k, v in conv.items() if k.startswith("rl")]
+        parts = {"classic → 0": C.below(final_c, 0.01, name="classic final |e| px", fmt="{:.2g}")}
+        if rl_final:
+            parts["RL bias"] = C.above(rl_final, 0.5, name="RL final |e| px")
+        out.append(C.claim("Noiseless, static target: classic IBVS converges exponentially to 0, RL keeps a bias",
+                           "not claimed by the paper (a finding of this simulator)",
+                           f"final |e|: classic {final_c:.2g} px, RL {C.fmt_spread(rl_final) if rl_final else 'n/a'}",
+                           C.combine(parts, what="parts")))
+    if clf is not None and len(clf):
+        out += _classifier_claims(clf)
+    return C.claims_table(out)
+
+
+def _f1(clf: pd.DataFrame, split: str, name: str) -> pd.Series:
+    d = clf[(clf.split == split) & (clf.set == "test") & (clf.classifier == name)]
+    return d.set_index("test")[["f1_c1", "f1_c2"]].mean(axis=1)
+
+
+def _classifier_claims(clf: pd.DataFrame) -> list[dict]:
+    out = []
+    cnns = [c for c in clf.classifier.unique() if c.startswith("CNN")]
+    for split in ("paper", "grouped"):
+        here = set(clf[clf.split == split].classifier)
+        cn = [c for c in cnns if c in here]
+        lin = [m for m in ("L2R-LR", "L-SVM") if m in here]
+        if not cn or not lin:
+            continue
+        best_lin = pd.concat([_f1(clf, split, m) for m in lin], axis=1).max(axis=1)
+        dec = C.combine({c: C.greater(_f1(clf, split, c), best_lin, names=(c, "best linear"), fmt="{:.4f}") for c in cn},
+                        what="CNNs")
+        out.append(C.claim(f"Every CNN beats L2R-LR and L-SVM on test F1 ({split} split)",
+                           "Table 4: CNNs 0.976-0.989, L2R-LR 0.961, L-SVM 0.965",
+                           ", ".join(f"{c} {_f1(clf, split, c).mean():.3f}" for c in cn + lin), dec))
+    pairs = [(a, b) for a, b in (("CNN3", "CNN1"), ("CNN8", "CNN7")) if {a, b} <= set(cnns)]
+    if pairs:
+        dec = C.combine({f"{a} vs {b}": C.greater(_f1(clf, "paper", a), _f1(clf, "paper", b), names=(a, b), fmt="{:.4f}")
+                         for a, b in pairs}, what="pairs")
+        out.append(C.claim("5 × 5 filters beat 3 × 3 (CNN3 > CNN1, CNN8 > CNN7)", "Table 4: 0.989 vs 0.985, 0.988 vs 0.986",
+                           ", ".join(f"{a} {_f1(clf, 'paper', a).mean():.3f} vs {b} {_f1(clf, 'paper', b).mean():.3f}"
+                                     for a, b in pairs), dec))
+    d = clf[(clf.split == "paper") & (clf.set == "test")]
+    if "CNN5" in set(d.classifier):
+        winners = []
+        for test, g in d.groupby("test"):
+            dist = tradeoff_distance(g.reset_index(drop=True))
+            winners.append(str(dist.idxmin()))
+        k = winners.count("CNN5")
+        holds = "yes" if k == len(winners) else "no" if k == 0 else "partly"
+        out.append(C.claim("CNN5 is the best speed-accuracy trade-off (Fig. 8)", "Fig. 8: CNN5 nearest to (0 ms, F1 1)",
+                           f"nearest per test: {', '.join(winners)}",
+                           C.Decision(holds, f"rule: CNN5 nearest to (time 0, F1 1) after min-max normalisation in every "
+                                             f"evaluation test -> yes, in none -> no, else partly; CNN5 in {k}/{len(winners)} tests; "
+                                             "times are this machine's (orderings only)")))
+    return out
+
+
+# ------------------------------------------------------------------------------------------ run
+def load_models(seeds: Sequence[int], budget: str, progress: bool = False) -> tuple[dict[int, Any], dict[int, Any]]:
+    """RL agents per seed (pretrained of this budget or larger, else trained now) and their records."""
+    models, records = {}, {}
+    for s in seeds:
+        models[s], records[s] = get_agent(s, budget, progress)
+    return models, records
+
+
+def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = False,
+        classifiers: bool = True) -> ExperimentResult:
+    """The whole chapter at ``budget``: Table 5 ours beside the paper's, the λ sweep, convergence, Tables 3-4, claims."""
+    from navlab import papers
+    from navlab.plotting import ch05 as P
+
+    budget = resolve_budget(budget)
+    seeds = default_seeds(budget) if seeds is None else list(seeds)
+    models, records = load_models(seeds, budget, progress)
+    rows, runs = rhomboid_table(models, budget)
+    sweep = lambda_sweep(budget)
+    conv = {"classic": static_convergence(classic_controller())}
+    for s, m in models.items():
+        conv[f"rl{s}"] = static_convergence(rl_controller(m))
+    curves = {s: r.extra.get("curve", []) for s, r in records.items()}
+    clf = classifier_table(budget, progress=progress) if classifiers else None
+    tables = {"rhomboid_runs": rows, "table5": pd.concat([table5_ours(rows), papers.table(STUDY, "table5").assign(
+        approach=lambda d: d.approach + " (paper)")], ignore_index=True), "lambda_sweep": sweep.drop(
+        columns=["ex_std_values", "ey_std_values"])}
+    figures = {"rhomboid": P.plot_rhomboid(runs, params()), "lambda_frontier": P.plot_lambda_frontier(sweep, rows),
+               "convergence": P.plot_convergence(conv, params().dt), "training": P.plot_training(curves)}
+    if clf is not None:
+        tables["classifier_runs"] = clf
+        tables["table4"] = table4_ours(clf, "paper")
+        tables["table3"] = table4_ours(clf, "paper", "train")
+        if (clf.split == "grouped").any():
+            tables["table4_grouped"] = table4_ours(clf, "grouped")
+        figures["tradeoff"] = P.plot_tradeoff(tables["table4"], papers.table(STUDY, "table4"))
+    return ExperimentResult(name=CHAPTER, budget=budget, seeds=list(seeds), tables=tables, figures=figures,
+                            claims=claims(rows, sweep, conv, curves, clf),
+                            extra={"models": models, "records": records, "runs": runs, "convergence": conv})
+
+
+EXPERIMENT = Experiment(
+    name=CHAPTER,
+    title="DDPG image-based visual servoing vs classic IBVS; CNN vs HOG + LR/SVM (Sampedro et al., Tables 2-5)",
+    study=STUDY,
+    run=run,
+    default_seeds=default_seeds,
+    train=train,
+    sweep=SWEEP,
+    key_figures=("rhomboid", "lambda_frontier", "tradeoff"),
+    agent_quality=agent_quality,
+)

@@ -1,0 +1,193 @@
+"""ch05 training: RL-IBVS with the two-rate DDPG, resumable, checkpoint chosen on validation episodes.
+
+One run per seed lives in ``results/ch05/train/seed<N>/`` (git-ignored; ``$NAVLAB_CH05_RUNS`` moves
+it): ``latest.zip`` + ``latest_replay.pkl`` (the model and its replay buffer after the last chunk),
+``best.zip`` (the policy with the best validation score so far) and ``state.json`` (steps done,
+per-episode return and Q, validation history, wall time). Training runs in chunks of
+``EVAL_EVERY`` steps; after each chunk the policy is scored on fixed *validation* episodes
+(:data:`VALIDATION_SEED`, never the rhomboid test trajectory) and everything is written atomically,
+so a killed run resumes from its last chunk (``train_seed`` again). A run trained to the quick
+budget continues to the full one by asking for the larger budget: the budgets are step counts on
+the same run (constant learning rates, so the first 100k steps of a full run are a quick run).
+A resumed run is not bit-identical to an uninterrupted one (the episode in progress is cut and the
+noise generators restart from the saved seed state), which the records say.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navlab.budget import PerBudget, resolve_budget
+from navlab.envs.servo import ServoEnv, ServoParams, rollout_tracking
+from navlab.fileio import atomic_path, atomic_write_text
+from navlab.paths import REPO_ROOT
+
+__all__ = ["TRAIN_STEPS", "EVAL_EVERY", "VALIDATION_SEED", "validation_starts", "validation_score", "run_dir",
+           "train_seed", "read_state", "env_params", "load_best", "best_path"]
+
+TRAIN_STEPS = PerBudget(smoke=1_500, quick=50_000, full=560_000)
+"""Environment steps per seed: the paper's scale is ~1 400 episodes of up to 400 steps (560k)."""
+EVAL_EVERY = PerBudget(smoke=500, quick=5_000, full=5_000)
+VALIDATION_SEED = 50_505
+N_VALIDATION = 12
+CENTRED_PX = 10.0  # an episode "centres" when its final error is within this many pixels
+
+
+def env_params() -> dict[str, Any]:
+    """The env parameters every ch05 agent is trained on (recorded with it)."""
+    return ServoParams().to_dict()
+
+
+def validation_starts(params: ServoParams | None = None, n: int = N_VALIDATION) -> np.ndarray:
+    """The fixed validation start positions (n, 2), uniform in the training area, from :data:`VALIDATION_SEED`."""
+    p = params or ServoParams()
+    rng = np.random.default_rng(VALIDATION_SEED)
+    return rng.uniform(-p.start_half_width, p.start_half_width, size=(n, 2))
+
+
+def validation_score(model: Any, params: ServoParams | None = None) -> dict[str, float]:
+    """Run the deterministic actor from the validation starts on a static bucket for one episode (400 steps).
+
+    Returns ``{"score", "final_err_px", "centred", "lost"}``: ``final_err_px`` is the mean over
+    episodes of the mean error norm over the last 100 steps (px; an episode that lost the target
+    counts 400 px), ``centred`` the fraction within :data:`CENTRED_PX`, ``score = -final_err_px``
+    (higher is better).
+    """
+    from navlab.agents.sb3.ddpg import actor_controller
+
+    p = params or ServoParams()
+    starts = validation_starts(p)
+    path = np.zeros((p.max_steps, 2))
+    run = rollout_tracking(actor_controller(model), path, starts, p, 0.0,
+                           [np.random.default_rng(0) for _ in range(len(starts))])
+    err = np.linalg.norm(run.error_px[-100:], axis=2).mean(axis=0)
+    err = np.where(run.lost, 400.0, err)
+    return {"score": float(-err.mean()), "final_err_px": float(err.mean()),
+            "centred": float(np.mean(err < CENTRED_PX)), "lost": float(run.lost.mean())}
+
+
+def run_dir(seed: int) -> Path:
+    root = os.environ.get("NAVLAB_CH05_RUNS")
+    return (Path(root) if root else REPO_ROOT / "results" / "ch05" / "train") / f"seed{int(seed)}"
+
+
+def read_state(seed: int) -> dict[str, Any] | None:
+    path = run_dir(seed) / "state.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _save_model(model: Any, path: Path, replay: bool = False) -> None:
+    with atomic_path(path) as tmp:
+        tmp_zip = tmp.with_suffix(".zip")
+        try:
+            model.save(str(tmp_zip), exclude=["replay_buffer", "rollout_buffer"])
+            os.replace(tmp_zip, tmp)
+        finally:
+            if tmp_zip.exists():
+                tmp_zip.unlink()
+    if replay:
+        rpath = path.with_name(path.stem + "_replay.pkl")
+        with atomic_path(rpath) as tmp:
+            tmp_pkl = tmp.with_suffix(".pkl")
+            try:
+                model.save_replay_buffer(str(tmp_pkl))
+                os.replace(tmp_pkl, tmp)
+            finally:
+                if tmp_pkl.exists():
+                    tmp_pkl.unlink()
+
+
+def best_path(seed: int, budget: str | None = None) -> Path:
+    """``best_<budget>.zip`` (the policy selected when the run passed that budget), else ``best.zip``."""
+    folder = run_dir(seed)
+    if budget is not None and (folder / f"best_{budget}.zip").exists():
+        return folder / f"best_{budget}.zip"
+    return folder / "best.zip"
+
+
+def load_best(seed: int, budget: str | None = None) -> Any:
+    """The best-validated policy of run ``seed`` (a :class:`TwoRateDDPG`) at ``budget`` (see :func:`best_path`)."""
+    from navlab.agents.sb3.ddpg import TwoRateDDPG
+
+    return TwoRateDDPG.load(best_path(seed, budget), device="cpu")
+
+
+def train_seed(seed: int, budget: str | None = None, progress: bool = False, steps: int | None = None) -> dict[str, Any]:
+    """Train (or resume) run ``seed`` up to ``TRAIN_STEPS(budget)`` (or ``steps``) environment steps.
+
+    Returns the run's state dict (see the module docstring); ``best.zip`` holds the selected policy.
+    """
+    import torch
+
+    from navlab.agents.sb3.ddpg import DDPGConfig, EpisodeQLogger, TwoRateDDPG, make_ddpg
+    from navlab.seeding import seed_everything
+
+    torch.set_num_threads(1)
+    budget = resolve_budget(budget)
+    target = int(steps if steps is not None else TRAIN_STEPS(budget))
+    every = EVAL_EVERY(budget)
+    folder = run_dir(seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    config = DDPGConfig()
+    params = ServoParams()
+    env = ServoEnv(params)
+    state = read_state(seed)
+    latest = folder / "latest.zip"
+    if state is not None and latest.exists():
+        if state["env_params"] != json.loads(json.dumps(env_params())) or state["config"] != json.loads(json.dumps(config.to_dict())):
+            raise ValueError(f"run {folder} was made with other env parameters or DDPG settings; move it away to retrain")
+        model = TwoRateDDPG.load(latest, env=env, device="cpu")
+        model.load_replay_buffer(str(folder / "latest_replay.pkl"))
+        rng = seed_everything(seed + 7919 * (state["steps_done"] // max(every, 1)), env)
+        env.reset(seed=int(rng.integers(2 ** 31)))
+        state["resumed_at"].append(state["steps_done"])
+    else:
+        seed_everything(seed, env)
+        env.reset(seed=seed)
+        model = make_ddpg(env, config, seed=seed)
+        state = {"seed": int(seed), "env_params": env_params(), "config": config.to_dict(), "steps_done": 0,
+                 "episodes": [], "validation": [], "best": None, "wall_s": 0.0, "resumed_at": []}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=target, initial=state["steps_done"], desc=f"DDPG seed {seed}", leave=False)
+    while state["steps_done"] < target:
+        chunk = min(every, target - state["steps_done"])
+        logger = EpisodeQLogger()
+        t0 = time.time()
+        model.learn(chunk, reset_num_timesteps=False, callback=logger, progress_bar=False)
+        state["steps_done"] = int(model.num_timesteps)
+        state["episodes"] += [{k: round(v, 4) if isinstance(v, float) else v for k, v in e.items()} for e in logger.episodes]
+        val = validation_score(model, params)
+        state["validation"].append({"step": state["steps_done"], **{k: round(v, 4) for k, v in val.items()}})
+        if state["best"] is None or val["score"] > state["best"]["score"]:
+            _save_model(model, folder / "best.zip")
+            state["best"] = {"step": state["steps_done"], **val}
+        state["wall_s"] = round(state["wall_s"] + time.time() - t0, 1)
+        for b in ("smoke", "quick", "full"):  # the selected policy of each budget the run passes
+            if TRAIN_STEPS(b) == state["steps_done"]:
+                shutil.copyfile(folder / "best.zip", folder / f"best_{b}.zip")
+                state.setdefault("milestones", {})[b] = {"wall_s": state["wall_s"], **state["best"]}
+        _save_model(model, latest, replay=True)
+        atomic_write_text(folder / "state.json", json.dumps(state) + "\n")
+        if bar is not None:
+            bar.update(chunk)
+    if bar is not None:
+        bar.close()
+    return state
+
+
+if __name__ == "__main__":  # pragma: no cover - background helper
+    import sys
+
+    s, b = int(sys.argv[1]), sys.argv[2]
+    out = train_seed(s, b, progress=False)
+    print(json.dumps({"seed": s, "steps": out["steps_done"], "best": out["best"], "wall_s": out["wall_s"]}))

@@ -1,0 +1,103 @@
+"""Figures of chapter 01: grid worlds with paths and Q-tables, learning curves.
+
+(This module was ``navlab.plotting.gridworld``; it is named by its chapter like the others.)
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt
+import numpy as np
+
+from navlab.envs._render import figure_to_rgb  # noqa: F401  (re-exported for old callers)
+from navlab.envs.gridworld_draw import draw_grid, draw_path, grid_figsize
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from navlab.envs.gridworld import GridWorld
+
+ALGO_COLORS = {"q_learning": "#d62728", "sarsa": "#1f77b4", "bfs": "#2ca02c"}
+
+
+def plot_grid(
+    env: "GridWorld",
+    path: Sequence[tuple[int, int]] | None = None,
+    agent: tuple[int, int] | None = None,
+    q: np.ndarray | None = None,
+    paths: Mapping[str, Sequence[tuple[int, int]]] | None = None,
+    ax=None,
+    title: str | None = None,
+):
+    """Draw the map; optionally a path, the agent, a Q-table overlay and several labelled paths.
+
+    The map, ``path``, ``agent`` and ``q`` are drawn by the env's own
+    :func:`navlab.envs.gridworld_draw.draw_grid` (the same drawing as ``GridWorld.render()``).
+
+    Args:
+        env: the grid world.
+        path: cells ``(row, col)`` to join with a line.
+        agent: the agent's cell, drawn as a dot.
+        q: an ``(n_states, 4)`` Q-table; cells are coloured by ``max_a Q`` and carry the greedy
+            action as an arrow (as in the paper's Figs. 27 and 30).
+        paths: ``label -> cells``, each drawn in its own colour (``q_learning``, ``sarsa``, ``bfs``).
+        ax: axes to draw on (a new figure when ``None``).
+    Returns:
+        The figure.
+    """
+    if ax is None:
+        fig, ax = plt.subplots(figsize=grid_figsize(env))
+    else:
+        fig = ax.figure
+    draw_grid(ax, env, path=None, agent=None, q=q, title=title)
+    offsets = np.linspace(-0.15, 0.15, len(paths)) if paths and len(paths) > 1 else [0.0]
+    for (label, cells), off in zip((paths or {}).items(), offsets):
+        # offset each path a little so that overlapping paths stay visible
+        reached = bool(cells) and tuple(cells[-1]) == tuple(env.goal)
+        text = f"{label}: {len(cells) - 1} steps" if reached else f"{label}: misses the goal"
+        draw_path(ax, cells, color=ALGO_COLORS.get(label, None), label=text, offset=off)
+    if path is not None:
+        draw_path(ax, path, color="#d62728", label=None)
+    if agent is not None:
+        ax.plot(agent[1], agent[0], "o", color="#ff7f0e", ms=9, mec="k")
+    if paths:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=len(paths), fontsize=8, frameon=False)
+    return fig
+
+
+def plot_learning_curves(histories: Mapping[str, Sequence["pd.DataFrame"]], title: str = "", window: int = 10):
+    """Return and steps per episode, mean over seeds with a min–max band (cf. Figs. 26 and 29).
+
+    Args:
+        histories: algorithm name → one history frame per seed (columns ``return``, ``steps``).
+        window: moving-average window applied to each seed's curve before averaging.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
+    for algo, runs in histories.items():
+        for ax, col in zip(axes, ("return", "steps")):
+            curves = np.array([_smooth(h[col].to_numpy(float), window) for h in runs])
+            x = np.arange(1, curves.shape[1] + 1)
+            color = ALGO_COLORS.get(algo)
+            ax.plot(x, curves.mean(axis=0), color=color, label=f"{algo} (mean of {len(runs)} seeds)")
+            ax.fill_between(x, curves.min(axis=0), curves.max(axis=0), color=color, alpha=0.18, lw=0)
+    axes[0].set_ylabel("return per episode")
+    axes[1].set_ylabel("steps per episode")
+    for ax in axes:
+        ax.set_xlabel("episode")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title + f"  (moving average over {window} episodes; band: min–max over seeds)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _smooth(y: np.ndarray, window: int) -> np.ndarray:
+    if window <= 1 or len(y) < window:
+        return y
+    kernel = np.ones(window) / window
+    head = np.cumsum(y[: window - 1]) / np.arange(1, window)
+    return np.concatenate([head, np.convolve(y, kernel, mode="valid")])

@@ -1,0 +1,209 @@
+"""``navlab report``: one page that answers "what reproduces?" for every registered chapter.
+
+For each chapter the page gives the study's full citation, each claim with the paper's value, ours
+with its spread, the verdict and the rule that decided it, the chapter's key figures, and the
+budget, seeds, machine and run time of the results behind it. It is written twice from the same
+content: ``report.html`` (self-contained: CSS inline, figures embedded as PNG data, no link outside
+the page) and ``report.md`` (figures copied beside it into ``figures/``).
+
+Results are reused from ``results/<chapter>/<budget>/`` (what ``navlab run`` writes by default)
+when they are complete (``meta.json`` + ``claims.csv`` at the same budget); what is missing is run
+with the chapter's default seeds and saved there first.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import pandas as pd
+
+from navlab.claims import HOLDS
+from navlab.experiments.base import Experiment, available, run_experiment
+from navlab.fileio import atomic_dir
+from navlab.papers import citation, citation_text
+
+COLOURS = {"yes": "#1a7f37", "partly": "#9a6700", "no": "#cf222e", "undetermined": "#57606a"}
+
+
+@dataclass
+class ChapterSection:
+    """What the report shows for one chapter."""
+
+    name: str
+    title: str
+    citation: str
+    citation_note: str
+    claims: pd.DataFrame
+    meta: dict
+    figures: dict[str, Path] = field(default_factory=dict)
+    reused: bool = False
+
+    def counts(self) -> dict[str, int]:
+        return {h: int((self.claims["holds"] == h).sum()) for h in HOLDS}
+
+
+def _complete(folder: Path, budget: str) -> bool:
+    meta = folder / "meta.json"
+    if not (meta.exists() and (folder / "claims.csv").exists()):
+        return False
+    try:
+        return json.loads(meta.read_text()).get("budget") == budget
+    except json.JSONDecodeError:
+        return False
+
+
+def chapter_section(exp: Experiment, budget: str, results: str | Path = "results", progress: bool = True) -> ChapterSection:
+    """Load (or run and save) ``exp``'s results at ``budget`` and gather what the report shows."""
+    folder = Path(results) / exp.name / budget
+    reused = _complete(folder, budget)
+    if not reused:
+        result = run_experiment(exp, budget, exp.default_seeds(budget), progress=progress)
+        result.save(folder)
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
+    meta = json.loads((folder / "meta.json").read_text())
+    claims = pd.read_csv(folder / "claims.csv", dtype=str).fillna("")
+    names = list(exp.key_figures) or sorted(meta.get("figures", []))
+    figures = {n: folder / f"{n}.png" for n in names if (folder / f"{n}.png").exists()}
+    cit = citation(exp.study)
+    return ChapterSection(exp.name, exp.title, citation_text(exp.study), cit.get("note", ""), claims, meta,
+                          figures, reused)
+
+
+def build_report(budget: str, out: str | Path = "results/report", results: str | Path = "results",
+                 only: Sequence[str] | None = None, progress: bool = True) -> list[Path]:
+    """Write ``report.html`` and ``report.md`` (with ``figures/``) into ``out``; returns their paths."""
+    t0 = time.perf_counter()
+    exps = available()
+    names = list(only) if only else list(exps)
+    sections = [chapter_section(exps[n], budget, results, progress) for n in names]
+    seconds = time.perf_counter() - t0
+    out = Path(out)
+    with atomic_dir(out) as tmp:
+        (tmp / "figures").mkdir()
+        md_figs: dict[tuple[str, str], str] = {}
+        for s in sections:
+            for fig, path in s.figures.items():
+                rel = f"figures/{s.name}_{fig}.png"
+                shutil.copy(path, tmp / rel)
+                md_figs[(s.name, fig)] = rel
+        (tmp / "report.html").write_text(render_html(sections, budget, seconds))
+        (tmp / "report.md").write_text(render_markdown(sections, budget, seconds, md_figs))
+    return [out / "report.html", out / "report.md"]
+
+
+def _rule_and_numbers(evidence: str) -> tuple[str, str]:
+    """Split an evidence text into its rule (``rule: ...``) and the numbers after the first ``; ``."""
+    head, _, rest = evidence.partition("; ")
+    if head.startswith("rule:"):
+        return head[len("rule:"):].strip(), rest
+    return "", evidence
+
+
+def _run_line(s: ChapterSection) -> str:
+    m = s.meta
+    mach = m.get("machine", {})
+    secs = m.get("seconds")
+    secs_text = f"{secs:.1f} s" if isinstance(secs, (int, float)) else "unknown"
+    how = "reused from results/" if s.reused else "run for this report"
+    return (f"budget {m.get('budget')}, seeds {m.get('seeds')}, run time {secs_text} ({how}, finished "
+            f"{m.get('finished', '?')}); machine: {mach.get('cpus')} CPUs, {mach.get('processor')}, "
+            f"{mach.get('platform')}, Python {mach.get('python')}, torch {mach.get('torch')}")
+
+
+def _summary_rows(sections: Sequence[ChapterSection]) -> list[list[str]]:
+    return [[s.name, s.title, *[str(s.counts()[h]) for h in HOLDS]] for s in sections]
+
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
+color:#1f2328;line-height:1.45}
+h1{font-size:1.7em}h2{border-bottom:1px solid #d0d7de;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;width:100%;margin:1em 0;font-size:.9em}
+th,td{border:1px solid #d0d7de;padding:.35em .5em;vertical-align:top;text-align:left}
+th{background:#f6f8fa}.holds{font-weight:600;color:#fff;border-radius:4px;padding:.1em .45em;white-space:nowrap}
+.meta{color:#57606a;font-size:.85em}.cite{font-style:italic}.rule{color:#57606a;font-size:.85em}
+figure{display:inline-block;margin:.5em;max-width:48%}figure img{max-width:100%;border:1px solid #d0d7de}
+figcaption{font-size:.8em;color:#57606a}
+"""
+
+
+def _badge(holds: str) -> str:
+    return f'<span class="holds" style="background:{COLOURS.get(holds, "#57606a")}">{html.escape(holds)}</span>'
+
+
+def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float) -> str:
+    """The self-contained HTML page."""
+    e = html.escape
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>navlab reproduction report "
+             f"({e(budget)})</title><style>{CSS}</style></head><body>",
+             f"<h1>navlab: what reproduces (budget <code>{e(budget)}</code>)</h1>",
+             "<p>Each claim of each study is judged on our own run by the rule written beside it. Rules account "
+             "for noise: a difference inside the spread over seeds, or inside a binomial 95 % interval, is "
+             "<em>undetermined</em>, never <em>yes</em>. Columns marked <em>paper</em> are the paper's own values, "
+             "loaded from <code>data/paper_tables/</code>. Our simulators differ from the papers'; "
+             "the chapters' notebooks and <code>docs/</code> say how.</p>"]
+    if budget == "smoke":
+        parts.append("<p><strong>Smoke budget:</strong> tiny training sizes for CI; the verdicts below are not "
+                     "evidence about the studies. Build the report at <code>quick</code> or <code>full</code>.</p>")
+    parts.append("<table><tr><th>chapter</th><th>study</th>" + "".join(f"<th>{h}</th>" for h in HOLDS) + "</tr>")
+    for row in _summary_rows(sections):
+        parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+    parts.append("</table>")
+    for s in sections:
+        parts.append(f"<h2 id='{e(s.name)}'>{e(s.name)}: {e(s.title)}</h2>")
+        parts.append(f"<p class='cite'>{e(s.citation)}</p>")
+        if s.citation_note:
+            parts.append(f"<p class='meta'>Citation note: {e(s.citation_note)}</p>")
+        parts.append(f"<p class='meta'>{e(_run_line(s))}</p>")
+        parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>holds</th><th>rule and evidence</th></tr>")
+        for _, c in s.claims.iterrows():
+            rule, numbers = _rule_and_numbers(c["evidence"])
+            parts.append(f"<tr><td>{e(c['claim'])}</td><td>{e(c['paper'])}</td><td>{e(c['ours'])}</td>"
+                         f"<td>{_badge(c['holds'])}</td><td><div class='rule'>rule: {e(rule)}</div>{e(numbers)}</td></tr>")
+        parts.append("</table>")
+        for fig, path in s.figures.items():
+            data = base64.b64encode(path.read_bytes()).decode("ascii")
+            parts.append(f"<figure><img alt='{e(fig)}' src='data:image/png;base64,{data}'>"
+                         f"<figcaption>{e(s.name)}: {e(fig)} (ours)</figcaption></figure>")
+    parts.append(f"<p class='meta'>Report built in {seconds:.1f} s by <code>navlab report --budget {e(budget)}</code> "
+                 f"on {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.</p></body></html>")
+    return "\n".join(parts) + "\n"
+
+
+def _md_cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: float,
+                    figures: dict[tuple[str, str], str]) -> str:
+    """The same content as Markdown (figures as relative image links into ``figures/``)."""
+    lines = [f"# navlab: what reproduces (budget `{budget}`)", "",
+             "Each claim is judged on our own run by the rule beside it; a difference inside the spread over "
+             "seeds or inside a binomial 95 % interval is *undetermined*, never *yes*. *paper* columns are the "
+             "papers' own values from `data/paper_tables/`.", ""]
+    if budget == "smoke":
+        lines += ["**Smoke budget:** tiny training sizes for CI; these verdicts are not evidence about the studies.", ""]
+    lines += ["| chapter | study | " + " | ".join(HOLDS) + " |", "|" + " --- |" * (2 + len(HOLDS))]
+    lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in _summary_rows(sections)]
+    for s in sections:
+        lines += ["", f"## {s.name}: {s.title}", "", f"*{s.citation}*", ""]
+        if s.citation_note:
+            lines += [f"Citation note: {s.citation_note}", ""]
+        lines += [_run_line(s), "", "| claim | paper | ours | holds | rule and evidence |", "| --- | --- | --- | --- | --- |"]
+        for _, c in s.claims.iterrows():
+            rule, numbers = _rule_and_numbers(c["evidence"])
+            lines.append(f"| {_md_cell(c['claim'])} | {_md_cell(c['paper'])} | {_md_cell(c['ours'])} | "
+                         f"**{c['holds']}** | rule: {_md_cell(rule)}; {_md_cell(numbers)} |")
+        for fig in s.figures:
+            lines += ["", f"![{s.name}: {fig} (ours)]({figures[(s.name, fig)]})"]
+    lines += ["", f"Report built in {seconds:.1f} s by `navlab report --budget {budget}`."]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,94 @@
+"""Chapter 02 experiment: claims schema, reproducibility, references, scenes, Table 1, the loss helpers."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from navlab.claims import CLAIM_COLUMNS, HOLDS
+from navlab.experiments import ch02
+
+
+@pytest.fixture(scope="module")
+def smoke_result(tmp_path_factory):
+    import os
+
+    old = os.environ.get("NAVLAB_USER_PRETRAINED")
+    os.environ["NAVLAB_USER_PRETRAINED"] = str(tmp_path_factory.mktemp("user_pretrained"))
+    try:
+        yield ch02.run("smoke", [0], progress=False)
+    finally:
+        if old is None:
+            os.environ.pop("NAVLAB_USER_PRETRAINED")
+        else:
+            os.environ["NAVLAB_USER_PRETRAINED"] = old
+
+
+def test_run_returns_a_claims_table_and_figures(smoke_result, tmp_path):
+    c = smoke_result.claims
+    assert tuple(c.columns) == CLAIM_COLUMNS
+    assert set(c["holds"]) <= set(HOLDS)
+    assert all(e.startswith("rule") or "rule" in e.split(";")[0] or e.startswith("needs") or e.startswith("all")
+               or e.startswith("mixed") or e.startswith("no ") for e in c["evidence"])
+    # one seed decides nothing about seed spreads; the divergence claim needs the full budget
+    div = c[c["claim"].str.contains("diverges")].iloc[0]
+    assert div["holds"] == "undetermined"
+    assert {"training_curves", "depth_grid", "trajectories", "table1"} <= set(smoke_result.figures)
+    written = smoke_result.save(tmp_path / "out")
+    assert any(p.name == "claims.csv" for p in written) or (tmp_path / "out").exists()
+
+
+def test_references_behave_as_described():
+    env = ch02.make_env("smoke")
+    starts = range(3)
+    straight = ch02.evaluate(ch02.straight_policy, env, starts)
+    reactive = ch02.evaluate(ch02.reactive_policy, env, starts)
+    assert reactive["distance_m"].mean() > straight["distance_m"].mean()
+    assert ch02.scene_success(ch02.fly_scene(ch02.reactive_policy, "one_tree", 0.0, "smoke"))
+    assert not ch02.scene_success(ch02.fly_scene(ch02.straight_policy, "one_tree", 0.0, "smoke"))
+
+
+def test_evaluation_is_reproducible():
+    env = ch02.make_env("smoke")
+    a = ch02.evaluate(ch02.random_policy(3), env, range(3))
+    b = ch02.evaluate(ch02.random_policy(3), env, range(3))
+    pd.testing.assert_frame_equal(a, b)
+    u1 = ch02.ultrasonic_table(2, 20, 5, seed=1).drop(columns="cpu_time_s")
+    u2 = ch02.ultrasonic_table(2, 20, 5, seed=1).drop(columns="cpu_time_s")
+    pd.testing.assert_frame_equal(u1, u2)
+
+
+def test_table1_side_by_side_has_the_papers_rows():
+    us = ch02.ultrasonic_summary(ch02.ultrasonic_table(2, 20, 5))
+    assert sorted(us["dist_real_cm"].unique()) == list(ch02.PAPER_DISTANCES_CM)
+    assert us["paper_error_pct"].notna().all()
+    assert us.loc[us["dist_real_cm"] == 450, "beyond_spec"].all()
+
+
+def test_td_loss_equals_sb3_on_the_same_batch():
+    env = ch02.make_env("smoke")
+    model = ch02.build_model(env, "smoke", 0)
+    model.learn(250)
+    batch = ch02.replay_batch(model, 32, seed=2)
+    ours, _ = ch02.td_loss(model, batch)
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    assert ours == pytest.approx(ch02.sb3_loss_on_batch(model, batch), abs=1e-6)
+    for p, q in zip(before, model.policy.parameters()):  # SB3's gradient step was undone
+        assert np.array_equal(p.numpy(), q.detach().numpy())
+
+
+def test_claim_rules_reject_a_one_sided_reading():
+    # a DQN no better than straight flight must not come out as "yes"
+    ev = pd.DataFrame({"policy": ["dqn"] * 6 + ["straight"] * 6, "seed": [0, 0, 1, 1, 2, 2] * 2,
+                       "distance_m": [20, 22, 21, 19, 25, 18] + [21, 21, 21, 21, 21, 21],
+                       "collision_free": [False] * 12})
+    for ref in ("random", "reactive"):
+        ev = pd.concat([ev, ev[ev["policy"] == "straight"].assign(policy=ref)])
+    hist = pd.DataFrame({"seed": [0, 0, 1, 1], "timestep": [1, 10, 1, 10], "loss": [1, 1, 1, 1],
+                         "max_q": [1.0, 0.9, 1.0, 1.1]})
+    scenes = pd.DataFrame({"scene": ["one_tree", "two_trees"] * 2, "policy": ["dqn"] * 2 + ["straight"] * 2,
+                           "success": [False, True, False, True], "seed": 0, "offset_m": 0.0, "collided": False})
+    us = ch02.ultrasonic_table(2, 20, 5)
+    c = ch02.make_claims("quick", ev, hist, scenes, us)
+    row = c[c["claim"].str.contains("straight flight")].iloc[0]
+    assert row["holds"] != "yes"
+    assert c[c["claim"].str.contains("maximum Q")].iloc[0]["holds"] == "undetermined"
