@@ -34,8 +34,12 @@ $(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
 setup: $(VENV)/.stamp-lab
 setup-test: $(VENV)/.stamp-test
 
+# jupyter-config/ holds the kit's JupyterLab settings (no news pop-up, no update check). It is added to
+# JUPYTER_CONFIG_PATH, so the user's own ~/.jupyter settings still apply and win.
+LAB_ENV := JUPYTER_CONFIG_PATH="$(CURDIR)/jupyter-config$${JUPYTER_CONFIG_PATH:+:$$JUPYTER_CONFIG_PATH}"
+
 lab: setup
-	$(BIN)/jupyter lab $(LAB_FLAGS) notebooks/
+	$(LAB_ENV) $(BIN)/jupyter lab $(LAB_FLAGS) notebooks/
 
 test: setup-test
 	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) \

@@ -27,4 +27,5 @@ dependencies:
   - pyyaml>=6.0
   - pip:
       - nbmake>=1.5
+      - playwright>=1.40
       - -e .

@@ -19,6 +19,6 @@ def test_fly_by_hand_press_restart_and_labels():
     assert "step 0" in s.text()
     frame = s.frame()
     assert frame.ndim == 3 and frame.dtype == np.uint8
-    assert Wd.button_label(s.env, 0) == "-36°/+23°" and Wd.button_label(s.env, 12) == "+0°/-0°" or True
+    assert Wd.button_label(s.env, 0) == "-36°/+23°" and Wd.button_label(s.env, 12) == "+0°/+0°"
     labels = {Wd.button_label(s.env, a) for a in range(25)}
     assert len(labels) == 25

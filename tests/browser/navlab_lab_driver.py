@@ -312,6 +312,13 @@ def run_all_cells(page, server: LabServer, path: str, timeout_s: float = 600.0) 
     t0 = time.monotonic()
     page.goto(f"{server.url}lab/tree/{path}?token={server.token}", wait_until="domcontentloaded", timeout=120_000)
     page.wait_for_function("p => window.__navlab.notebook(p) !== null", arg=path, timeout=180_000, polling=250)
+    # the kernel starts, or JupyterLab asks something (e.g. "Select Kernel" for a notebook without kernelspec)
+    page.wait_for_function("p => window.__navlab.kernelIdle(p) || document.querySelector('.jp-Dialog') !== null",
+                           arg=path, timeout=180_000, polling=250)
+    dialog = page.locator(".jp-Dialog")
+    if dialog.count():
+        raise AssertionError(f"{path}: JupyterLab shows a dialog instead of starting the kernel: "
+                             f"{dialog.first.inner_text()[:300]!r}")
     wait_idle(page, path, timeout_s=180.0)
     res.open_s = time.monotonic() - t0
     t1 = time.monotonic()
@@ -402,9 +409,10 @@ def _pick_other_option(panel) -> str | None:
     return f"select: {[texts[values.index(c)] for c in chosen if c in values]} -> {texts[values.index(others[0])]!r}"
 
 
-def exercise_panel(page, path: str, index: int, timeout_s: float = 300.0) -> PanelRun:
+def exercise_panel(page, path: str, index: int, timeout_s: float = 300.0, change_wait_s: float = 10.0) -> PanelRun:
     """Move panel ``index``'s first slider (else pick another option in its first drop-down), then press
-    its first button if any; after each step wait for the kernel to settle and record the image digest."""
+    its first button if any; after each step wait for the kernel to settle and record the image digest
+    (after the press, up to ``change_wait_s`` more for the new image to render)."""
     run = PanelRun(index)
     t0 = time.monotonic()
     panel = _panel_locator(page, index)
@@ -426,7 +434,7 @@ def exercise_panel(page, path: str, index: int, timeout_s: float = 300.0) -> Pan
         time.sleep(1.0)
         wait_idle(page, path, timeout_s)
         # the view re-renders after the kernel's last message: give the new image a moment
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + change_wait_s
         while time.monotonic() < deadline:
             run.after_press = _digest(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
             if run.after_press != run.after_move:

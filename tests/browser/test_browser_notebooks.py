@@ -116,12 +116,14 @@ def test_driver_rejects_a_dead_panel_and_a_failing_callback(lab_server, lab_page
 
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(SELFTEST_SOURCE)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3 (ipykernel)", "language": "python"}
     nbformat.write(nb, lab_server.root / "zz_driver_selftest.ipynb")
     try:
         run = run_all_cells(lab_page, lab_server, "zz_driver_selftest.ipynb", timeout_s=180)
         assert not run.errors and not run.not_run, run
         assert count_panels(lab_page, "zz_driver_selftest.ipynb") == 3
-        dead, broken, live = (exercise_panel(lab_page, "zz_driver_selftest.ipynb", i, timeout_s=60) for i in range(3))
+        dead, broken, live = (exercise_panel(lab_page, "zz_driver_selftest.ipynb", i, timeout_s=60,
+                                                       change_wait_s=2) for i in range(3))
         assert "did not change when 'go' was pressed" in (panel_problem(dead) or "")
         errors = lab_page.evaluate("p => window.__navlab.errors(p)", "zz_driver_selftest.ipynb")
         assert any("the callback broke" in e["text"] for e in errors), errors

@@ -17,7 +17,7 @@ Measured per map, algorithm and seed:
                            final length in every later episode (see
                            :func:`navlab.agents.tabular.episodes_to_convergence`);
 ``train_time_s``           compute time of training in seconds. The paper's "exploration time"
-                           is minutes of tkinter animation; ours is not comparable in scale, only
+                           is reported in minutes (the paper calls it computation time in its conclusions); ours is not comparable in scale, only
                            in its ratio between the two algorithms.
 """
 

@@ -15,12 +15,13 @@ noise generators restart from the saved seed state), which the records say.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -73,14 +74,37 @@ def validation_score(model: Any, params: ServoParams | None = None) -> dict[str,
             "centred": float(np.mean(err < CENTRED_PX)), "lost": float(run.lost.mean())}
 
 
-def run_dir(seed: int) -> Path:
+def run_dir(seed: int, budget: str | None = None) -> Path:
+    """``results/ch05/train/seed<N>`` for quick and full (the quick run is the start of the full one);
+    smoke runs live apart in ``results/ch05/train/smoke/seed<N>``. ``$NAVLAB_CH05_RUNS`` moves the root."""
     root = os.environ.get("NAVLAB_CH05_RUNS")
-    return (Path(root) if root else REPO_ROOT / "results" / "ch05" / "train") / f"seed{int(seed)}"
+    base = Path(root) if root else REPO_ROOT / "results" / "ch05" / "train"
+    if budget is not None and resolve_budget(budget) == "smoke":
+        base = base / "smoke"
+    return base / f"seed{int(seed)}"
 
 
-def read_state(seed: int) -> dict[str, Any] | None:
-    path = run_dir(seed) / "state.json"
+def read_state(seed: int, budget: str | None = None) -> dict[str, Any] | None:
+    path = run_dir(seed, budget) / "state.json"
     return json.loads(path.read_text()) if path.exists() else None
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on a run folder (two processes must never train the same run)."""
+    import fcntl
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".lock", "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise RuntimeError(f"run {folder} is being trained by another process; wait for it or set "
+                               "$NAVLAB_CH05_RUNS to another folder") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _save_model(model: Any, path: Path, replay: bool = False) -> None:
@@ -106,7 +130,7 @@ def _save_model(model: Any, path: Path, replay: bool = False) -> None:
 
 def best_path(seed: int, budget: str | None = None) -> Path:
     """``best_<budget>.zip`` (the policy selected when the run passed that budget), else ``best.zip``."""
-    folder = run_dir(seed)
+    folder = run_dir(seed, budget)
     if budget is not None and (folder / f"best_{budget}.zip").exists():
         return folder / f"best_{budget}.zip"
     return folder / "best.zip"
@@ -126,19 +150,23 @@ def train_seed(seed: int, budget: str | None = None, progress: bool = False, ste
     """
     import torch
 
+    torch.set_num_threads(1)
+    budget = resolve_budget(budget)
+    folder = run_dir(seed, budget)
+    with _locked(folder):
+        return _train_seed(seed, budget, progress, steps, folder)
+
+
+def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folder: Path) -> dict[str, Any]:
     from navlab.agents.sb3.ddpg import DDPGConfig, EpisodeQLogger, TwoRateDDPG, make_ddpg
     from navlab.seeding import seed_everything
 
-    torch.set_num_threads(1)
-    budget = resolve_budget(budget)
     target = int(steps if steps is not None else TRAIN_STEPS(budget))
     every = EVAL_EVERY(budget)
-    folder = run_dir(seed)
-    folder.mkdir(parents=True, exist_ok=True)
     config = DDPGConfig()
     params = ServoParams()
     env = ServoEnv(params)
-    state = read_state(seed)
+    state = read_state(seed, budget)
     latest = folder / "latest.zip"
     if state is not None and latest.exists():
         if state["env_params"] != json.loads(json.dumps(env_params())) or state["config"] != json.loads(json.dumps(config.to_dict())):

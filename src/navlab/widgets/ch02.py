@@ -64,7 +64,7 @@ class FlyByHand:
 def button_label(env: AeroForestEnv, action: int) -> str:
     """``"θ→φ"`` label of an action's button: turn right (+) / left (−), climb (+) / descend (−)."""
     theta, phi = env.action_angles(action)
-    return f"{theta:+.0f}°/{-phi:+.0f}°"
+    return f"{theta + 0.0:+.0f}°/{0.0 - phi:+.0f}°"
 
 
 def panel(budget: str = "quick", start: int = 0):  # pragma: no cover - needs a browser

@@ -13,9 +13,10 @@ Lillicrap et al. did. :class:`TwoRateDDPG` overrides only what it must:
 :func:`lillicrap_ou_noise` builds the Ornstein–Uhlenbeck exploration noise of Lillicrap et al.
 (θ = 0.15, σ = 0.2). SB3's :class:`~stable_baselines3.common.noise.OrnsteinUhlenbeckActionNoise`
 discretises ``dx = θ(μ - x) dt + σ dW`` with a default ``dt = 0.01``: per control step that is a
-process 10 times less noisy (σ√dt = 0.02) and 100 times slower to revert than the one of the DDPG
-paper, whose reference implementation steps ``x += θ(μ - x) + σ N(0, 1)`` once per action —
-i.e. ``dt = 1`` (one unit per environment step). We use ``dt = 1``. SB3 adds action noise to the
+process with increments of σ√dt = 0.02 and a correlation time of 1/(θ dt) ≈ 667 steps — nearly a
+constant offset over a 400-step episode — whereas the DDPG paper's reference implementation steps
+``x += θ(μ - x) + σ N(0, 1)`` once per action, i.e. ``dt = 1`` (correlation time ≈ 7 steps, lag-1
+correlation 1 - θ = 0.85). We use ``dt = 1``. SB3 adds action noise to the
 *scaled* action (the actor's tanh output in [-1, 1]), so σ = 0.2 is in those units (0.1 m/s on the
 ±0.5 m/s action of ch05); its stationary standard deviation is σ / √(2θ - θ²) ≈ 0.38.
 

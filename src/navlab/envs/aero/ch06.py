@@ -331,7 +331,7 @@ class SaferSACNavEnv(gym.Env):
         truncated = not terminated and self.steps >= p.max_steps
         if truncated:
             outcome = "step_limit"
-        info = {"d_min": min(d_obs, report.clearance), "collision": bool(report.collided), "d_goal": d_goal,
+        info = {"d_min": d_obs, "collision": bool(report.collided), "d_goal": d_goal,
                 "is_success": bool(reached), "outcome": outcome, "path_length": self.path_length,
                 "shortest": self.d_total, "time": self.steps * p.dt, "terms": terms, "command": a}
         obs = self._obs()

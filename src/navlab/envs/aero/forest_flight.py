@@ -136,6 +136,7 @@ class AeroForestEnv(gym.Env):
         self.steps = 0
         self.distance = 0.0
         self.trajectory: list[tuple[float, float, float]] = []
+        self._was_reset = False
 
     # -- helpers -------------------------------------------------------------------------------
     def action_angles(self, action: int) -> tuple[float, float]:
@@ -186,9 +187,12 @@ class AeroForestEnv(gym.Env):
         self.steps, self.distance = 0, 0.0
         self.trajectory = [(self.vehicle.x, self.vehicle.y, self.vehicle.z)]
         obs = self._observe()
+        self._was_reset = True
         return obs, self._info(False, -1)
 
     def step(self, action):
+        if not self._was_reset:
+            raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
         p = self.params
@@ -229,6 +233,8 @@ class AeroForestEnv(gym.Env):
     def render_rgb(self, dpi: int = 80) -> np.ndarray:
         """Top view (obstacles, vehicle, camera fan, trajectory) beside the depth image with its
         5 × 5 grid and per-cell reward, as an (h, w, 3) uint8 array."""
+        if not self._was_reset:
+            raise RuntimeError("call reset() before render(): there is no flight to draw yet")
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         from matplotlib.patches import Circle, Polygon

@@ -1,0 +1,515 @@
+"""Chapter 06: SaferSAC (study 000) against SAC and TD3 in the 2.5D world; ablations and the θ_obs sweep.
+
+Pipeline, top to bottom:
+
+1. :data:`AGENTS` names every agent the paper compares: SaferSAC (depth-semantic perception + FPER +
+   AASP/ray mapping, θ_obs = 8 m), SB3 ``SAC`` and ``TD3`` (uniform replay, the fixed action box, the same
+   perception and curriculum), the three ablations (w/o SI: U-depth detector; w/o FPER: standard PER;
+   w/o AASP) and SaferSAC at θ_obs ∈ {5, 6, 7, 9, 10} m (θ_obs sets both AASP's threshold and the obstacle
+   buffer's).
+2. :func:`train_agent` runs the curriculum elementary → intermediate → advanced (:data:`CONFIG` per
+   budget; at full 120k + 50k + 50k steps), each stage opening with ``random_steps`` uniform actions and no
+   updates (the paper's 10k), Adam, lr 3e-4, γ 0.99; it records the actor loss after every update.
+3. :func:`evaluate` flies fixed tasks (``reset(seed=EVAL_SEED + k)``: the same goals and start yaws for
+   every agent) on the validation maps and returns one row per episode; :func:`summarise` gives ACR, SR, CR,
+   NT and SPL (``navlab.metrics.spl``) per agent and map.
+4. :func:`run` builds Tables 1-3 beside the paper's; Table 2 and 3 go through the sweep engine
+   (:data:`SWEEP`, ``navlab sweep ch06``); :func:`claims` judges the paper's findings with
+   :mod:`navlab.claims`.
+5. :func:`train` (``navlab train ch06``) writes every agent through :mod:`navlab.pretrained`.
+
+``quick`` shrinks the maps to 0.4 of the paper's size at the same obstacle density (106 m square, goals on
+the boundary of ±48 m) and trains 4k + 1.5k + 1.5k steps: enough to run everything on a laptop, far from the
+paper's 220k.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+from stable_baselines3.common.callbacks import BaseCallback
+
+from navlab import claims as C
+from navlab.agents.safersac.algorithm import AASPConfig, LossRecorder, SaferSAC
+from navlab.agents.safersac.extractor import ObstacleSetExtractor
+from navlab.agents.safersac.fper import FPERReplayBuffer, PERReplayBuffer
+from navlab.agents.safersac.observation import ObsLayout, SaferSACObservation
+from navlab.budget import PerBudget, resolve_budget
+from navlab.envs.aero.ch06 import CURRICULUM, VALIDATION, Ch06Params, SaferSACNavEnv, lidar_paper_angles
+from navlab.experiments.base import Experiment, ExperimentResult
+from navlab.metrics import spl
+from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained
+from navlab.sweep import Sweep, SweepRun, load_results, run_sweep
+
+STUDY = "safersac"
+CHAPTER = "ch06"
+EVAL_SEED = 60_000
+MAP_LABELS = {"map1": "Map 1", "map2": "Map 2", "map3": "Map 3"}
+THETAS = (5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One compared agent: its algorithm and which SaferSAC components it has."""
+
+    label: str
+    algorithm: str  # "safersac", "sac", "td3"
+    detector: str = "semantic"  # "semantic" | "udepth" (w/o SI)
+    buffer: str = "fper"  # "fper" | "per" | "uniform"
+    aasp: bool = True
+    theta_obs: float = 8.0
+
+    @property
+    def action_box(self) -> str:
+        return "envelope" if self.aasp else "base"
+
+
+AGENTS: dict[str, AgentSpec] = {
+    "safersac": AgentSpec("SaferSAC", "safersac"),
+    "sac": AgentSpec("SAC", "sac", buffer="uniform", aasp=False),
+    "td3": AgentSpec("TD3", "td3", buffer="uniform", aasp=False),
+    "safersac_wo_si": AgentSpec("SaferSAC w/o SI", "safersac", detector="udepth"),
+    "safersac_wo_fper": AgentSpec("SaferSAC w/o FPER", "safersac", buffer="per"),
+    "safersac_wo_aasp": AgentSpec("SaferSAC w/o AASP", "safersac", aasp=False),
+    **{f"safersac_theta{int(t)}": AgentSpec(f"SaferSAC θ_obs={int(t)} m", "safersac", theta_obs=t)
+       for t in THETAS if t != 8.0},
+}
+TABLE1_AGENTS = ("safersac", "sac", "td3")
+TABLE2_AGENTS = ("safersac", "safersac_wo_si", "safersac_wo_fper", "safersac_wo_aasp")
+TABLE3_AGENTS = tuple("safersac" if t == 8.0 else f"safersac_theta{int(t)}" for t in THETAS)
+
+
+@dataclass(frozen=True)
+class Ch06Config:
+    """Sizes per budget. SB3 defaults otherwise (lr 3e-4, γ 0.99, τ 0.005, train_freq 1, Adam)."""
+
+    scale: float
+    max_steps: int
+    stage_steps: tuple[int, int, int]
+    random_steps: int
+    buffer_size: int
+    batch_size: int
+    net_arch: tuple[int, ...]
+    eval_episodes: int
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+CONFIG: PerBudget[Ch06Config] = PerBudget(
+    smoke=Ch06Config(scale=0.4, max_steps=150, stage_steps=(150, 50, 50), random_steps=50, buffer_size=4000,
+                     batch_size=32, net_arch=(32, 32), eval_episodes=1),
+    quick=Ch06Config(scale=0.4, max_steps=150, stage_steps=(4000, 1500, 1500), random_steps=500,
+                     buffer_size=30_000, batch_size=128, net_arch=(64, 64), eval_episodes=10),
+    full=Ch06Config(scale=1.0, max_steps=400, stage_steps=(120_000, 50_000, 50_000), random_steps=10_000,
+                    buffer_size=200_000, batch_size=256, net_arch=(256, 256), eval_episodes=30),
+)
+
+
+def default_seeds(budget: str) -> list[int]:
+    return {"smoke": [0], "quick": [0], "full": [0, 1, 2]}[resolve_budget(budget)]
+
+
+# ---------------------------------------------------------------------------------------------- envs
+def env_params_for(spec: AgentSpec, cfg: Ch06Config, level: str = "map2") -> Ch06Params:
+    return Ch06Params(level=level, scale=cfg.scale, max_steps=cfg.max_steps, action_box=spec.action_box)
+
+
+def make_env(spec: AgentSpec, cfg: Ch06Config, level: str) -> SaferSACObservation:
+    """The agent's view of ``level``: the raw env wrapped by SaferSAC's perception (semantic or U-depth)."""
+    return SaferSACObservation(SaferSACNavEnv(env_params_for(spec, cfg, level)), detector=spec.detector)
+
+
+def recorded_env_params(spec: AgentSpec, cfg: Ch06Config) -> dict[str, Any]:
+    """What a pretrained record checks: the task (all levels share it but the layout), perception, layout."""
+    task = env_params_for(spec, cfg).as_dict()
+    task.pop("level")
+    import json
+
+    return json.loads(json.dumps({"task": task, "curriculum": list(CURRICULUM), "detector": spec.detector,
+                                  "layout": asdict(ObsLayout())}))
+
+
+def aasp_config(spec: AgentSpec, params: Ch06Params) -> AASPConfig:
+    layout = ObsLayout()
+    a, b = layout.lidar_slice
+    return AASPConfig(lidar_start=a, lidar_stop=b, lidar_range=params.lidar_range,
+                      lidar_angles=tuple(float(x) for x in lidar_paper_angles(params.lidar_sectors)), dt=params.dt,
+                      theta_obs=spec.theta_obs, v_base=params.v_base, omega_base=params.omega_base,
+                      vz_max=params.vz_max)
+
+
+# ---------------------------------------------------------------------------------------------- agents
+def build_model(spec: AgentSpec, env: Any, cfg: Ch06Config, seed: int) -> Any:
+    """The SB3 model of ``spec`` (SaferSAC subclass, or stock SAC / TD3)."""
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    common = dict(learning_rate=cfg.learning_rate, gamma=cfg.gamma, buffer_size=cfg.buffer_size,
+                  batch_size=cfg.batch_size, learning_starts=cfg.random_steps, seed=seed, device="cpu", verbose=0,
+                  policy_kwargs=dict(features_extractor_class=ObstacleSetExtractor, net_arch=list(cfg.net_arch)))
+    if spec.algorithm == "sac":
+        return SAC("MlpPolicy", env, **common)
+    if spec.algorithm == "td3":
+        return TD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(3), 0.1 * np.ones(3)), **common)
+    params = env.unwrapped.params
+    buffer_cls = {"fper": FPERReplayBuffer, "per": PERReplayBuffer}[spec.buffer]
+    kwargs = {"theta_obs": spec.theta_obs, "theta_prec": 10.0} if spec.buffer == "fper" else {}
+    return SaferSAC("MlpPolicy", env, aasp=aasp_config(spec, params) if spec.aasp else None,
+                    replay_buffer_class=buffer_cls, replay_buffer_kwargs=kwargs, **common)
+
+
+class EpisodeRecorder(BaseCallback):
+    """SB3 callback collecting ``(timestep, return, outcome)`` of every training episode (Monitor's info)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.episodes: list[tuple[int, float, str]] = []
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            if "episode" in info:
+                self.episodes.append((int(self.num_timesteps), float(info["episode"]["r"]), str(info.get("outcome"))))
+        return True
+
+
+def train_agent(name: str, seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, dict]:
+    """Train agent ``name`` through the curriculum; returns ``(model, extra)`` (histories, timing)."""
+    import torch
+
+    from navlab.seeding import seed_everything
+
+    torch.set_num_threads(1)
+    spec, cfg = AGENTS[name], CONFIG(budget)
+    seed_everything(seed)
+    env = make_env(spec, cfg, CURRICULUM[0])
+    model = build_model(spec, env, cfg, seed)
+    losses, episodes = LossRecorder(), EpisodeRecorder()
+    stage_start: list[int] = []
+    t0 = time.perf_counter()
+    for i, level in enumerate(CURRICULUM):
+        if i > 0:
+            model.set_env(make_env(spec, cfg, level))
+            model.learning_starts = model.num_timesteps + cfg.random_steps  # random actions, no updates
+        stage_start.append(int(model.num_timesteps))
+        model.learn(cfg.stage_steps[i], callback=[losses, episodes], reset_num_timesteps=(i == 0),
+                    progress_bar=progress)
+    seconds = time.perf_counter() - t0
+    extra = {
+        "agent": name, "label": spec.label, "train_seconds": round(seconds, 1),
+        "steps_per_second": round(sum(cfg.stage_steps) / max(seconds, 1e-9), 2),
+        "stage_start": stage_start, "curriculum": list(CURRICULUM), "config": cfg.as_dict(),
+        "actor_loss": [[int(t), float(a)] for t, a, _ in losses.history],
+        "train_episodes": [[t, r, o] for t, r, o in episodes.episodes],
+    }
+    if isinstance(model.replay_buffer, FPERReplayBuffer):
+        extra["buffer_sizes"] = model.replay_buffer.buffer_sizes()
+    return model, extra
+
+
+def file_name(name: str, seed: int) -> str:
+    return agent_name(name, f"s{seed}")
+
+
+def get_agent(name: str, seed: int, budget: str, progress: bool = False, command: str | None = None,
+              ship: bool = False) -> tuple[Any, Any]:
+    """The pretrained agent (user-trained first, then shipped) or a freshly trained one; ``(model, record)``."""
+    spec, cfg = AGENTS[name], CONFIG(budget)
+
+    def fn():
+        model, extra = train_agent(name, seed, budget, progress)
+        extra["quality_floor"] = quality_floor(model, name, budget)
+        return model, extra
+    return get_or_train(CHAPTER, file_name(name, seed), env_params=recorded_env_params(spec, cfg), train_fn=fn,
+                        budget=budget, seed=seed, command=command or f"navlab train ch06 --budget {budget} --seed {seed}",
+                        ship=ship)
+
+
+# ---------------------------------------------------------------------------------------------- evaluation
+def evaluate(model: Any, name: str, level: str, n_episodes: int, budget: str | None = None,
+             keep_paths: int = 0) -> pd.DataFrame:
+    """Fly ``n_episodes`` fixed tasks of ``level`` deterministically; one row per episode.
+
+    Columns: agent, map, episode, return, outcome, success, collision, time (s), shortest (m), path (m),
+    min_clearance (m). ``df.attrs["paths"]``: the first ``keep_paths`` trajectories (x, y arrays).
+    """
+    spec, cfg = AGENTS[name], CONFIG(budget)
+    env = make_env(spec, cfg, level)
+    rows, paths = [], []
+    for k in range(n_episodes):
+        obs, info = env.reset(seed=EVAL_SEED + k)
+        done, ret, clear = False, 0.0, math.inf
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, r, term, trunc, info = env.step(action)
+            ret += r
+            clear = min(clear, info["d_min"])
+            done = term or trunc
+        base = env.unwrapped
+        rows.append({"agent": name, "map": level, "episode": k, "return": ret, "outcome": info["outcome"],
+                     "success": info["outcome"] == "target_reached", "collision": info["outcome"] == "collision",
+                     "time": info["time"], "shortest": info["shortest"], "path": info["path_length"],
+                     "min_clearance": clear})
+        if k < keep_paths:
+            paths.append(np.array(base.path))
+    df = pd.DataFrame(rows)
+    df.attrs["paths"] = paths
+    return df
+
+
+def summarise(episodes: pd.DataFrame) -> pd.DataFrame:
+    """ACR, SR (%), CR (%), NT (s, successful tasks), SPL per agent and map (pooled over seeds)."""
+    out = []
+    for (agent, level), g in episodes.groupby(["agent", "map"], sort=False):
+        k, n = int(g["success"].sum()), len(g)
+        lo, hi = C.wilson_interval(k, n)
+        out.append({"agent": agent, "method": AGENTS[agent].label, "map": MAP_LABELS.get(level, level),
+                    "episodes": n, "ACR": g["return"].mean(), "SR": 100 * k / n, "SR_low": 100 * lo,
+                    "SR_high": 100 * hi, "CR": 100 * g["collision"].mean(),
+                    "NT": g.loc[g["success"], "time"].mean() if k else float("nan"),
+                    "SPL": spl(g["success"].astype(float), g["shortest"], g["path"])})
+    return pd.DataFrame(out)
+
+
+def with_paper(ours: pd.DataFrame, paper: pd.DataFrame, keys: Sequence[str]) -> pd.DataFrame:
+    """Our rows beside the paper's (columns suffixed ``_paper``); paper-only rows (YOPO, EGO-Planner) kept."""
+    cols = ["ACR", "SR", "CR", "NT", "SPL"]
+    p = paper.rename(columns={c: f"{c}_paper" for c in cols})
+    return p.merge(ours, on=list(keys), how="outer", sort=False)
+
+
+def quality_floor(model: Any, name: str, budget: str, episodes: int = 5) -> dict:
+    """Floor recorded with an agent: its success rate on the first ``episodes`` Map-2 tasks.
+
+    At quick budgets agents may succeed rarely; then ``min`` is None and ``reason`` says why (a finding)."""
+    ep = evaluate(model, name, "map2", episodes, budget)
+    rate = float(ep["success"].mean())
+    floor = {"metric": "success_rate", "episodes": episodes, "map": "map2", "measured": round(rate, 3)}
+    if rate >= 0.6:
+        return {**floor, "min": 0.2}
+    if rate >= 0.2:
+        return {**floor, "min": 0.0}
+    return {**floor, "min": None, "reason": f"reached the goal in {rate:.0%} of the check tasks at this budget: "
+                                            "no floor (a finding, not a usable agent)"}
+
+
+def agent_quality(record: Any, episodes: int) -> float:
+    """The ``quality_floor`` metric of a pretrained record, measured again (the shipped-agent test)."""
+    from navlab.pretrained import load_record_model
+
+    name = record.name.rsplit("_s", 1)[0]
+    cfg = CONFIG(record.budget)
+    model = load_record_model(record, recorded_env_params(AGENTS[name], cfg))
+    return float(evaluate(model, name, "map2", episodes, record.budget)["success"].mean())
+
+
+# ---------------------------------------------------------------------------------------------- sweep
+def sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str] | None = None) -> list[SweepRun]:
+    """Table 2's ablations and Table 3's θ_obs values (SaferSAC itself once), per seed, on Map 2."""
+    names = list(dict.fromkeys(TABLE2_AGENTS + TABLE3_AGENTS))
+    which = (options or {}).get("agents")
+    if which:
+        unknown = sorted(set(which.split(",")) - set(names))
+        if unknown:
+            raise ValueError(f"unknown agents {unknown}; choose from {', '.join(names)}")
+        names = which.split(",")
+    return [SweepRun(f"{n}_s{s}_{budget}", {"agent": n, "seed": int(s), "budget": budget}) for s in seeds for n in names]
+
+
+def sweep_run_one(params: Mapping[str, Any]) -> dict:
+    """One sweep run: get (or train) the agent, evaluate it on Map 2; the episode rows as JSON."""
+    model, record = get_agent(params["agent"], int(params["seed"]), params["budget"])
+    ep = evaluate(model, params["agent"], "map2", CONFIG(params["budget"]).eval_episodes, params["budget"])
+    ep["seed"] = int(params["seed"])
+    return {"episodes": ep.to_dict(orient="list"), "budget_trained": record.budget, "source": record.source}
+
+
+def sweep_summarise(results: list[dict]) -> pd.DataFrame:
+    frames = [pd.DataFrame(r["result"]["episodes"]) for r in results]
+    return summarise(pd.concat(frames, ignore_index=True)) if frames else pd.DataFrame()
+
+
+SWEEP = Sweep(runs=sweep_runs, run_one=sweep_run_one,
+              options={"agents": "comma-separated subset of the ablation/θ_obs agents"}, summarise=sweep_summarise)
+
+
+# ---------------------------------------------------------------------------------------------- claims
+def _rates(episodes: pd.DataFrame, agent: str, level: str = "map2") -> tuple[int, int]:
+    g = episodes[(episodes["agent"] == agent) & (episodes["map"] == level)]
+    return int(g["success"].sum()), len(g)
+
+
+def roughness(actor_loss: Sequence[Sequence[float]], start: int = 0) -> float:
+    """Std of the step-to-step change of the actor loss after timestep ``start`` (Fig. 6's "smoothness")."""
+    arr = np.asarray([a for t, a in actor_loss if t >= start], float)
+    return float(np.std(np.diff(arr))) if arr.size > 2 else float("nan")
+
+
+def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]]) -> pd.DataFrame:
+    """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed)."""
+    rows = []
+    # 1. SR SaferSAC > SAC > TD3 on every map
+    per_map = {}
+    for level in VALIDATION:
+        a, b, c = (_rates(episodes, n, level) for n in TABLE1_AGENTS)
+        per_map[MAP_LABELS[level]] = C.combine([C.rate_greater(*a, *b, names=("SaferSAC", "SAC")),
+                                                C.rate_greater(*b, *c, names=("SAC", "TD3"))])
+    s = summarise(episodes[episodes["agent"].isin(TABLE1_AGENTS)])
+    ours = "; ".join(f"{m}: " + ", ".join(f"{r.method} {r.SR:.0f} %" for r in s[s["map"] == m].itertuples())
+                     for m in per_map)
+    rows.append(C.claim("Success rate SaferSAC > SAC > TD3 on every validation map", "Table 1: e.g. Map 2 93.3 > 63.3 > 56.7 %",
+                        ours, C.combine(per_map, what="maps")))
+    # 2. AASP costs most, then FPER, then SI
+    k = {n: _rates(episodes, n) for n in TABLE2_AGENTS}
+    order = C.combine([C.rate_greater(*k["safersac"], *k["safersac_wo_si"], names=("SaferSAC", "w/o SI")),
+                       C.rate_greater(*k["safersac_wo_si"], *k["safersac_wo_fper"], names=("w/o SI", "w/o FPER")),
+                       C.rate_greater(*k["safersac_wo_fper"], *k["safersac_wo_aasp"], names=("w/o FPER", "w/o AASP"))])
+    rows.append(C.claim("Removing AASP costs most success, then FPER, then SI (Map 2)",
+                        "Table 2: SR 93.3 (full) > 90.0 (w/o SI) > 83.3 (w/o FPER) > 63.3 % (w/o AASP)",
+                        ", ".join(f"{AGENTS[n].label} {C.fmt_rate(*k[n])}" for n in TABLE2_AGENTS), order))
+    # 3. θ_obs = 8 m is best
+    kt = {n: _rates(episodes, n) for n in TABLE3_AGENTS}
+    best = C.combine([C.rate_greater(*kt["safersac"], *kt[n], names=("θ=8", AGENTS[n].label)) for n in TABLE3_AGENTS
+                      if n != "safersac"])
+    rows.append(C.claim("θ_obs = 8 m gives the highest success rate (an inverted U over 5-10 m)",
+                        "Table 3: SR 50.0, 66.7, 70.0, 93.3, 83.3, 76.7 % for θ = 5..10 m",
+                        ", ".join(f"{int(t)} m: {100 * kt[n][0] / max(kt[n][1], 1):.0f} %" for t, n in zip(THETAS, TABLE3_AGENTS)),
+                        best))
+    # 4. actor loss smoothest (last stage, per seed)
+    rough = {n: [roughness(r.extra.get("actor_loss", []), r.extra.get("stage_start", [0])[-1]) for r in records.get(n, [])]
+             for n in TABLE1_AGENTS}
+    if all(len(v) for v in rough.values()):
+        dec = C.combine([C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label), higher_is_better=False)
+                         for n in ("sac", "td3")])
+        ours = ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items())
+    else:
+        dec, ours = C.undetermined("no training histories recorded"), "n/a"
+    rows.append(C.claim("SaferSAC's actor loss is the smoothest (std of its step-to-step change, advanced stage)",
+                        "Figs. 5-6 (no numbers): 'converges smoothly near zero with minimal variance'", ours, dec))
+    # 5. navigation time, as a ratio only
+    nt = {n: episodes[(episodes["agent"] == n) & episodes["success"]].groupby("map")["time"].mean() for n in ("safersac", "sac")}
+    ratio = (nt["safersac"] / nt["sac"]).dropna()
+    rows.append(C.claim("SaferSAC navigates faster than SAC (NT ratio < 1); the paper's absolute NT imply mean speeds "
+                        "≈ 5.6 m/s, above its own 5 m/s limit, so only ratios are compared",
+                        "Table 1: NT ratio SaferSAC/SAC 0.83, 0.88, 0.90 (Maps 1-3)",
+                        ", ".join(f"{m}: {v:.2f}" for m, v in ratio.items()) or "no map where both succeeded",
+                        C.below(ratio.values, 1.0, name="NT ratio") if len(ratio) else
+                        C.undetermined("no map where both SaferSAC and SAC reached the goal")))
+    return C.claims_table(rows)
+
+
+# ---------------------------------------------------------------------------------------------- run/train
+def _table_agents() -> list[str]:
+    return list(dict.fromkeys(TABLE1_AGENTS + TABLE2_AGENTS + TABLE3_AGENTS))
+
+
+def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
+        sweep_dir: str | Path | None = None, n_jobs: int = 1) -> ExperimentResult:
+    """Tables 1-3 (ours beside the paper's), training curves, claims.
+
+    Agents come from the pretrained store (user-trained first, then shipped) or are trained on the spot.
+    Tables 2-3 run through the sweep engine into ``sweep_dir`` (a temporary folder by default).
+    """
+    from navlab import papers
+    from navlab.plotting import ch06 as plots
+
+    budget = resolve_budget(budget)
+    seeds = list(seeds) if seeds is not None else default_seeds(budget)
+    cfg = CONFIG(budget)
+    result = ExperimentResult(CHAPTER, budget, seeds)
+    frames, records = [], {n: [] for n in _table_agents()}
+    paths = {}
+    for seed in seeds:
+        for name in TABLE1_AGENTS:
+            model, rec = get_agent(name, seed, budget, progress=progress)
+            records[name].append(rec)
+            for level in VALIDATION:
+                ep = evaluate(model, name, level, cfg.eval_episodes, budget, keep_paths=2 if seed == seeds[0] else 0)
+                if seed == seeds[0]:
+                    paths[(name, level)] = ep.attrs["paths"]
+                frames.append(ep.assign(seed=seed))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(sweep_dir) if sweep_dir is not None else Path(tmp)
+        runs = [r for r in sweep_runs(budget, seeds) if r.params["agent"] != "safersac"]
+        run_sweep(runs, sweep_run_one, out, n_jobs=n_jobs, progress=progress, desc="ch06 ablations + θ_obs")
+        for res in load_results(out):
+            if res["params"]["budget"] == budget and res["params"]["seed"] in seeds:
+                frames.append(pd.DataFrame(res["result"]["episodes"]))
+    episodes = pd.concat(frames, ignore_index=True)
+    for name in _table_agents():
+        if name not in TABLE1_AGENTS:
+            for seed in seeds:
+                rec = find_pretrained(CHAPTER, file_name(name, seed))
+                if rec is not None:
+                    records[name].append(rec)
+    summary = summarise(episodes)
+    t1 = summary[summary["agent"].isin(TABLE1_AGENTS)]
+    result.tables["table1_vs_paper"] = with_paper(t1.drop(columns="agent"), papers.table(STUDY, "table1"), ["map", "method"])
+    t2 = summary[summary["agent"].isin(TABLE2_AGENTS) & (summary["map"] == "Map 2")].copy()
+    p2 = papers.table(STUDY, "table2")
+    result.tables["table2_vs_paper"] = with_paper(t2.drop(columns=["agent", "map"]), p2, ["method"])
+    t3 = summary[summary["agent"].isin(TABLE3_AGENTS) & (summary["map"] == "Map 2")].copy()
+    t3["theta_obs"] = [AGENTS[a].theta_obs for a in t3["agent"]]
+    result.tables["table3_vs_paper"] = with_paper(t3.drop(columns=["agent", "map", "method"]),
+                                                  papers.table(STUDY, "table3").astype({"theta_obs": float}), ["theta_obs"])
+    result.tables["episodes"] = episodes
+    result.tables["training"] = pd.DataFrame([{"agent": n, "seed": r.seed, "budget": r.budget, "source": r.source,
+                                               "train_seconds": r.extra.get("train_seconds"),
+                                               "steps_per_second": r.extra.get("steps_per_second")}
+                                              for n, rs in records.items() for r in rs])
+    result.figures["training_curves"] = plots.training_curves({n: records[n] for n in TABLE1_AGENTS})
+    result.figures["actor_loss"] = plots.actor_loss({n: records[n] for n in TABLE1_AGENTS})
+    result.figures["sr_tables"] = plots.sr_bars(summary, [AGENTS[n].label for n in TABLE1_AGENTS])
+    result.extra.update(records=records, paths=paths, summary=summary)
+    result.claims = claims(episodes, records)
+    return result
+
+
+def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch06",
+          ship: bool = False, force: bool = False, agents: Sequence[str] | None = None) -> list[Path]:
+    """Train (and record) every agent of Tables 1-3 for each seed; returns the ``.zip`` paths.
+
+    Resumable: an agent already recorded in the target folder at this budget with these env parameters is
+    kept (``force=True`` retrains it).
+    """
+    from navlab.pretrained import diff_params, find_pretrained as _find
+
+    budget = resolve_budget(budget)
+    written = []
+    for seed in seeds:
+        for name in (agents or _table_agents()):
+            spec, cfg = AGENTS[name], CONFIG(budget)
+            rec = _find(CHAPTER, file_name(name, seed), "shipped" if ship else "user")
+            if (rec is not None and not force and rec.budget == budget
+                    and not diff_params(rec.env_params, recorded_env_params(spec, cfg))):
+                written.append(rec.path)
+                continue
+            model, extra = train_agent(name, seed, budget, progress)
+            extra["quality_floor"] = quality_floor(model, name, budget)
+            written.append(save_pretrained(model, CHAPTER, file_name(name, seed),
+                                           command=f"{command} --budget {budget} --seed {seed}", seed=seed,
+                                           budget=budget, env_params=recorded_env_params(spec, cfg), extra=extra,
+                                           ship=ship, force=force))
+    return written
+
+
+EXPERIMENT = Experiment(
+    name=CHAPTER,
+    title="SaferSAC vs SAC and TD3 in the 2.5D world: Tables 1-3 (maps, ablations, θ_obs)",
+    study=STUDY,
+    run=run,
+    default_seeds=default_seeds,
+    train=train,
+    sweep=SWEEP,
+    key_figures=("training_curves", "sr_tables"),
+    agent_quality=agent_quality,
+)
