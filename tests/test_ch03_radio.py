@@ -91,7 +91,7 @@ def test_los_sinr_falls_with_distance_from_lone_bs():
     scene = Scene(buildings=(), base_stations=(BaseStation(250, 250),))
     # beyond the last ULA null (sin φ = 1/8, x ≈ 630 m) the pattern is monotone; check the first lobe
     # region pattern-free by keeping φ fixed: move along the ray from the BS at 100 m altitude ...
-    xs = np.linspace(0, 245, 50)
+    xs = np.linspace(5, 245, 49)  # from 5 m: straight above the BS (sin φ = 1) is an exact null of Eq. 2
     pts = np.column_stack([250 + xs, np.full_like(xs, 250), np.full_like(xs, 100)])
     res = radio_map(pts, scene)
     assert res.los.all()

@@ -53,12 +53,13 @@ def test_actions_outside_the_space_are_refused():
 
 
 def test_same_seed_same_episode():
-    def roll():
+    def roll(seed=7):
         env = USVEnv(USVParams(scenario="CA3", disturbance=True))
-        env.reset(seed=7)
-        return [env.step(np.array([0.8, 0.6, 0.1]))[0] for _ in range(30)]
+        env.reset(seed=seed)
+        return np.array([env.step(np.array([0.8, 0.6, 0.1]))[0] for _ in range(30)])
 
-    np.testing.assert_array_equal(np.array(roll()), np.array(roll()))
+    np.testing.assert_array_equal(roll(), roll())
+    assert not np.array_equal(roll(7), roll(8))  # the seed does set the layout and the weather
 
 
 def test_ca1_layout_rules():

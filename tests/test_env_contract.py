@@ -9,10 +9,13 @@ env another chapter registers later is checked without editing this file. For ea
 * ``render()`` before ``reset()`` returns a frame or raises an error that says to call ``reset()``;
 * ``step()`` rejects a NaN, an out-of-space and a wrong-shape action with a ``ValueError``, and
   the env still steps afterwards;
-* the fuzz test: 10 000 random actions from the action space (every id gets the full 10 000 steps,
-  with the registered default arguments, which are the cheap configurations: e.g. the USV ids use
-  direct thruster commands, not the SLSQP allocation), every observation finite and inside the
-  observation space, every reward finite;
+* the fuzz test: 10 000 random actions from the action space (every id gets the full 10 000 steps),
+  every observation finite and inside the observation space, every reward finite. It runs the
+  registered default arguments, which for the kit's own envs are the cheap configurations (the
+  USV ids use direct thruster commands, not the SLSQP allocation, and no wind and waves; those run
+  in tests/test_ch04_env.py). An env class whose default is slow may name a cheaper configuration
+  for this test in a class attribute ``contract_fuzz_kwargs`` (a dict of keyword arguments for
+  ``gymnasium.make``; fewer steps are not an option);
 * its parameters (:func:`navlab.envs.env_params`) are JSON-able and the same for two instances.
 
 The chapter envs' own parameter checks (``params()`` covering every config field, the shipped
@@ -50,6 +53,27 @@ _import_all_env_modules()
 IDS = sorted(k for k in gym.registry if k.startswith("navlab/"))
 FUZZ_STEPS = 10_000
 
+#: Contract violations found in envs this file's author does not own, reported to the lead
+#: (issue 8). Each is a strict xfail: once the env is fixed the test passes, the xfail turns into
+#: a failure, and the entry must be deleted. (test name, env id) -> what is wrong.
+KNOWN_VIOLATIONS: dict[tuple[str, str], str] = {
+    ("bad_actions", "navlab/RLIBVS-v0"): "ServoEnv.step() accepts a NaN action",
+}
+
+
+def _ids(test: str) -> list:
+    """``IDS`` with a strict xfail on the ids listed in :data:`KNOWN_VIOLATIONS` for ``test``."""
+    return [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=KNOWN_VIOLATIONS[(test, i)]))
+            if (test, i) in KNOWN_VIOLATIONS else i for i in IDS]
+
+
+def _fuzz_kwargs(env_id: str) -> dict:
+    from gymnasium.envs.registration import load_env_creator
+
+    entry = gym.spec(env_id).entry_point
+    creator = load_env_creator(entry) if isinstance(entry, str) else entry
+    return dict(getattr(creator, "contract_fuzz_kwargs", {}) or {})
+
 
 def test_the_kit_s_own_envs_are_registered():
     assert set(navlab.envs.NAVLAB_ENV_IDS) <= set(IDS)
@@ -70,7 +94,7 @@ def _make(env_id: str, **kwargs):
     return gym.make(env_id, **kwargs)
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", _ids("check_env"))
 def test_make_and_check_env(env_id):
     env = _make(env_id, render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
@@ -81,7 +105,7 @@ def test_make_and_check_env(env_id):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", _ids("render_before_reset"))
 def test_render_before_reset_works_or_says_why(env_id):
     env = _make(env_id, render_mode="rgb_array").unwrapped  # unwrapped: bypass OrderEnforcing
     try:
@@ -118,7 +142,7 @@ def _bad_actions(space: spaces.Space) -> list[tuple[str, object]]:
     pytest.skip(f"no bad-action cases written for {type(space).__name__} action spaces")
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", _ids("bad_actions"))
 def test_step_rejects_nan_out_of_space_and_wrong_shape_actions(env_id):
     env = _make(env_id).unwrapped
     env.reset(seed=0)
@@ -141,9 +165,9 @@ def _finite(obs) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", _ids("fuzz"))
 def test_fuzz_random_actions(env_id):
-    env = _make(env_id)
+    env = _make(env_id, **_fuzz_kwargs(env_id))
     env.action_space.seed(123)
     obs, _ = env.reset(seed=123)
     assert env.observation_space.contains(obs) and _finite(obs)
@@ -165,7 +189,7 @@ def _jsonable(value):
     return json.loads(json.dumps(value, default=lambda o: o.item() if isinstance(o, np.generic) else o.tolist()))
 
 
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("env_id", _ids("params"))
 def test_params_are_jsonable_and_reproducible(env_id):
     a, b = _make(env_id).unwrapped, _make(env_id).unwrapped
     pa = env_params(a)

@@ -52,3 +52,15 @@ def test_check_prediction_same_and_the_measured_epsilon_effect():
     for wrong in ("longer", "same"):
         with pytest.raises(AssertionError):
             check_prediction(wrong, lengths)
+
+
+def test_check_prediction_refuses_a_missing_length():
+    """A NaN length (the path missed the goal) once made 'longer' look right; now nothing is judged."""
+    import math
+
+    import pytest
+
+    from navlab.exercises.ch01 import check_prediction
+
+    with pytest.raises(ValueError, match="missed the goal"):
+        check_prediction("longer", {0.01: 12.0, 0.3: math.nan})

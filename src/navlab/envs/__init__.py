@@ -17,9 +17,15 @@ id                                       env (default arguments; others as keywo
 =======================================  =====================================================
 
 Each env truncates its own episodes (no ``TimeLimit`` wrapper is added). A new env registers
-itself in its own module with :func:`register` and adds its import below, so that
+itself in its own module with :func:`register` and adds its import at the end of this file, so that
 ``import navlab.envs`` registers it and the shared contract test (``tests/test_env_contract.py``)
-checks it.
+checks it: ``check_env`` through ``gymnasium.make`` (render modes included), ``render()`` before
+``reset()`` works or says to call ``reset()``, ``step()`` raises ``ValueError`` on a NaN,
+out-of-space or wrong-shape action, 10 000 random steps stay finite and inside the observation
+space, and the parameters are JSON-able. An env whose default configuration is too slow for 10 000
+steps in CI names a cheaper one in a class attribute ``contract_fuzz_kwargs`` (keyword arguments
+for ``gymnasium.make``). Configs are validated on construction with the helpers of
+:mod:`navlab.envs._validate` (each error names the field).
 
 :func:`env_params` gives, for any of the kit's envs, the JSON-able parameters recorded with
 pretrained agents (``env.params()`` where that is a method, the ``as_dict()`` of the config

@@ -39,6 +39,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from navlab.envs._validate import box_action
+
 __all__ = [
     "CameraParams", "ServoParams", "ServoEnv", "ServoState", "ErrorFilter", "camera_matrix", "bucket_corners",
     "project_points", "project_corners", "stabilise_points", "rotate_state", "attitude_matrix",
@@ -343,7 +345,8 @@ class ServoEnv(gym.Env):
         ``pixel_noise`` if set).
     Action space:
         ``Box(2,)`` float32 ``(a_x, a_y)`` in [-0.5, 0.5] m/s: the commanded velocity in world (global)
-        coordinates; commands outside are clipped (saturation).
+        coordinates (§5.3.1). An action outside the box, NaN or of the wrong shape raises ``ValueError``
+        (saturate a controller's command before stepping; :func:`rollout_tracking` does).
     Reward:
         Eq. 7, ``r_t = shaping_t - shaping_{t-1}`` with Eq. 6's shaping (alpha 100, beta 10, epsilon 1,
         ``|a|`` of the action just applied; ``shaping_{-1}`` uses the reset state and a zero action);
@@ -401,7 +404,7 @@ class ServoEnv(gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         p = self.params
-        a = np.clip(np.asarray(action, float).reshape(2), -p.v_max, p.v_max)
+        a = box_action(self.action_space, action)  # ValueError on NaN, wrong shape or out of [-v_max, v_max]
         pos, vel = zoh_step(self.state.vehicle[None], self.state.velocity[None], a[None], p.dt, p.tau)
         self.state.vehicle, self.state.velocity = pos[0], vel[0]
         self._steps += 1
@@ -546,8 +549,9 @@ def rollout_tracking(controller: Controller, target_path: np.ndarray, vehicle0: 
 
 
 def _register() -> None:
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="navlab.envs.servo:ServoEnv", max_episode_steps=None)
+    from navlab.envs import register
+
+    register(ENV_ID, "navlab.envs.servo:ServoEnv")
 
 
 _register()

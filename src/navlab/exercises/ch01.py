@@ -52,6 +52,10 @@ def check_prediction(prediction: str | None, lengths_by_epsilon: dict[float, flo
         raise ValueError(f"prediction must be one of {allowed}, got {prediction!r}")
     eps = sorted(lengths_by_epsilon)
     small, large = lengths_by_epsilon[eps[0]], lengths_by_epsilon[eps[-1]]
+    if not (np.isfinite(small) and np.isfinite(large)):
+        # a greedy path that never reaches the goal has no length: nothing to compare
+        raise ValueError(f"cannot check: SARSA's greedy path missed the goal at ε={eps[0] if not np.isfinite(small) else eps[-1]} "
+                         "(no length); train longer (more episodes) and measure again")
     observed = "same" if np.isclose(small, large) else ("shorter" if small < large else "longer")
     assert prediction == observed, (
         f"you predicted {prediction!r}; measured: {small:.1f} steps at ε={eps[0]} vs {large:.1f} at ε={eps[-1]} "

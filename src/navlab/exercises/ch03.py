@@ -106,7 +106,7 @@ def disagreement(bs_index: int, x: float, y: float, start: int = 0, omega2: floa
                  seed: int = 0) -> float:
     """|avg SINR(A2C) − avg SINR(DQN)| (dB) of the pretrained agents flown from ``start`` in the city
     with BS ``bs_index`` at (x, y) m (the flights of :func:`navlab.widgets.ch03.fly_pretrained`)."""
-    from navlab.widgets.ch03 import fly_pretrained, scene_with_bs
+    from navlab.experiments.ch03 import fly_pretrained, scene_with_bs
 
     scene = scene_with_bs(bs_index, x, y)
     runs = {r["algorithm"]: r for r in fly_pretrained(omega2, start, scene, seed)}

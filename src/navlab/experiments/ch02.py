@@ -655,6 +655,18 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
                             extra={"agents": agents, "flights": flights})
 
 
+def agent_quality(record: Any, episodes: int) -> float:
+    """The quality-floor metric of a stored agent: mean distance (m) over ``episodes`` validation
+    starts (disjoint from the evaluation starts), on the env of the agent's budget."""
+    from navlab.pretrained import load_record_model
+
+    budget = record.budget
+    model = load_record_model(record, env_params_for(budget).to_dict())
+    start = int(record.extra.get("quality_floor", {}).get("starts_from", VALIDATION_START_OFFSET))
+    ev = evaluate(model_policy(model), make_env(budget), range(start, start + int(episodes)))
+    return float(ev["distance_m"].mean())
+
+
 def _train_cli(budget: str, seeds: Sequence[int], progress: bool, command: str, ship: bool = False,
                force: bool = False) -> list[Path]:
     return train(budget, seeds, progress, command, ship=ship, force=force)
@@ -668,4 +680,5 @@ EXPERIMENT = Experiment(
     default_seeds=default_seeds,
     train=_train_cli,
     key_figures=("training_curves", "trajectories", "table1"),
+    agent_quality=agent_quality,
 )

@@ -21,6 +21,7 @@ At ``smoke`` and ``quick``, ``run`` uses the pretrained agents (your own in
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -370,6 +371,72 @@ def get_agents(budget: str, seeds: Sequence[int], omega: Sequence[float] = DEFAU
                 model, _, _ = train_agent(algorithm, budget, seed, omega, progress=progress)
             agents[(algorithm, seed)] = model
     return agents
+
+
+# --------------------------------------------------------------------------- flights in another city
+# (the widget panel's computation: pretrained policies flown in a city with one BS moved, or retrained there)
+OMEGA2_CHOICES = tuple(w2 for _, w2 in OMEGA_SETTINGS)
+_AGENTS: dict[tuple[str, int, tuple[float, float]], Any] = {}
+
+
+def pretrained_agent(algorithm: str, seed: int, omega: tuple[float, float]):
+    """The pretrained agent (user-trained first, else shipped), loaded once per session with the
+    env-parameter check of ``load_agent`` and kept in a module-level cache."""
+    key = (algorithm, int(seed), tuple(omega))
+    if key not in _AGENTS:
+        _AGENTS[key] = load_agent(algorithm, seed, omega)
+    return _AGENTS[key]
+
+
+def omega_from_slider(omega2: float) -> tuple[float, float]:
+    """The slider sets ω2; ω1 = 1 − ω2. Only the shipped settings are accepted (others would need
+    a retrain), and the error lists them."""
+    for w1, w2 in OMEGA_SETTINGS:
+        if math.isclose(float(omega2), w2, abs_tol=1e-9):
+            return (w1, w2)
+    raise ValueError(f"no pretrained policies at ω2 = {omega2!r}; shipped ω2 values: "
+                     f"{', '.join(f'{w:g}' for w in OMEGA2_CHOICES)}")
+
+
+def scene_with_bs(bs_index: int, x: float, y: float, base: Scene | None = None) -> Scene:
+    """The default scene with base station ``bs_index`` moved to (x, y) m (validated by :class:`Scene`:
+    a BS inside a building or outside the area raises a ``ValueError`` naming it)."""
+    base = base or default_scene()
+    if not 0 <= int(bs_index) < len(base.base_stations):
+        raise ValueError(f"bs_index must be 0..{len(base.base_stations) - 1}, got {bs_index!r}")
+    pos = [(b.x, b.y, b.height) for b in base.base_stations]
+    pos[int(bs_index)] = (float(x), float(y), base.base_stations[int(bs_index)].height)
+    return base.with_base_stations(pos)
+
+
+def fly_pretrained(omega2: float, start: int, scene: Scene | None = None, seed: int = 0) -> list[dict]:
+    """Greedy flights of the pretrained DQN and A2C (seed ``seed``, trained at ω2 on the default city)
+    from ``start``, flown in ``scene`` (default: the city they were trained on)."""
+    omega = omega_from_slider(omega2)
+    runs = []
+    for algorithm in ALGORITHMS:
+        model = pretrained_agent(algorithm, seed, omega)
+        r = fly(model, algorithm, int(start), omega, scene)
+        r["seed"] = seed
+        runs.append(r)
+    return runs
+
+
+def retrain_and_fly(omega2: float, start: int, scene: Scene, budget: str = "smoke", seed: int = 0,
+                    timesteps: int | None = None, progress: bool = False) -> list[dict]:
+    """Train DQN and A2C on ``scene`` at ``budget``'s size (or ``timesteps``) and fly them from ``start``.
+    ω2 may be any value in [0, 1) here (ω1 = 1 − ω2)."""
+    if not 0.0 <= float(omega2) < 1.0:
+        raise ValueError(f"omega2 must be in [0, 1) so that ω1 = 1 − ω2 > 0, got {omega2!r}")
+    omega = (1.0 - float(omega2), float(omega2))
+    runs = []
+    for algorithm in ALGORITHMS:
+        model, _, _ = train_agent(algorithm, budget, seed, omega, scene=scene, timesteps=timesteps,
+                                       progress=progress)
+        r = fly(model, algorithm, int(start), omega, scene)
+        r["seed"] = seed
+        runs.append(r)
+    return runs
 
 
 # --------------------------------------------------------------------------- the experiment

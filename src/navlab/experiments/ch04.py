@@ -27,7 +27,7 @@ import pandas as pd
 
 from navlab import claims as C
 from navlab.budget import PerBudget, resolve_budget
-from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, scenario_config
+from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, reward_terms, sample_layout, scenario_config
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import OUTCOME_LABELS, OUTCOMES, outcome_rates, pet, theoretical_mean_velocity, ttc
 from navlab.pretrained import agent_name, find_pretrained, list_pretrained, load_pretrained, save_pretrained
@@ -450,6 +450,74 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
 
 def default_seeds(budget: str) -> list[int]:
     return [0]
+
+
+# ------------------------------------------------------------------ the widgets' computation
+def reward_field(gamma_oa: float, gamma_tc: float, delta: float = 5.0, beta: float = 25.0,
+                 scenario: str = "CA1", course_deg: float | None = None, layout_seed: int = 3,
+                 resolution: int = 81) -> dict:
+    """The reward R_TC + R_OA (Eqs. 10, 11) over the map of one scenario variation.
+
+    Args:
+        gamma_oa, gamma_tc, delta, beta: the weights (validated by :class:`~navlab.envs.usv.RewardConfig`).
+        scenario: "CA1" | "CA2" | "CA3" (dynamic obstacles are frozen at their start positions).
+        course_deg: the WAM-V's course over ground in degrees (world frame); ``None`` means the
+            start->target direction.
+        layout_seed: which scenario variation (buoy placement) to draw.
+        resolution: grid points per axis.
+
+    Returns:
+        dict with ``x, y`` (1-D, m), ``reward, target_course, obstacle_avoidance`` (2-D, per step),
+        ``obstacles`` (k, 2), ``target``, ``start``, ``title``.
+    """
+    cfg = RewardConfig(gamma_oa=gamma_oa, gamma_tc=gamma_tc, delta=delta, beta=beta)
+    if resolution < 5:
+        raise ValueError(f"resolution must be >= 5 grid points, got {resolution}")
+    sc = scenario_config(scenario)
+    lay = sample_layout(sc, np.random.default_rng(layout_seed))
+    obstacles = np.vstack([lay.buoys, lay.vessel_pos]).reshape(-1, 2)
+    half = min(sc.workspace_radius, 110.0)
+    x = np.linspace(-half, half, resolution)
+    y = np.linspace(-half, half, resolution)
+    X, Y = np.meshgrid(x, y)
+    course = np.arctan2(*(lay.target - lay.start)[::-1]) if course_deg is None else np.deg2rad(course_deg)
+    bearing = np.arctan2(lay.target[1] - Y, lay.target[0] - X)
+    chi = course - bearing
+    d = np.hypot(X[..., None] - obstacles[:, 0], Y[..., None] - obstacles[:, 1])
+    terms = reward_terms(chi, d, cfg)
+    total = terms.target_course + terms.obstacle_avoidance
+    outside = np.hypot(X, Y) > sc.workspace_radius
+    total = np.where(outside, np.nan, total)
+    return {"x": x, "y": y, "reward": total, "target_course": terms.target_course,
+            "obstacle_avoidance": terms.obstacle_avoidance, "obstacles": obstacles, "target": lay.target,
+            "start": lay.start,
+            "title": f"{scenario}: γ_OA={gamma_oa:g}, γ_TC={gamma_tc:g}, δ={delta:g}, β={beta:g}"}
+
+
+def evaluate_side_by_side(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0
+                          ) -> tuple[dict[str, list[dict]], pd.DataFrame]:
+    """Pretrained agents (user-trained first, else shipped) evaluated on the same ``n_episodes``
+    evaluation variations of ``scenario``.
+
+    Returns ``(paths, metrics)``: per agent the recorded episodes (``evaluate``'s
+    ``keep_paths``), and :func:`navlab.experiments.summarise`'s table (outcome percentages,
+    mean velocity and minimum distance per agent).
+    """
+    names = list(names)
+    if not names:
+        raise ValueError("pick at least one agent, e.g. ['C_1_1', 'C_3_1']")
+    if n_episodes < 1:
+        raise ValueError("n_episodes must be >= 1")
+    frames, recs = [], {}
+    for n in names:
+        model = load_agent(scenario, n, seed)
+        ep = evaluate(model, scenario, reward_for(n), n_episodes, keep_paths=n_episodes)
+        recs[n] = ep.attrs["paths"]
+        ep.attrs = {}
+        ep.insert(0, "seed", seed)
+        ep.insert(0, "name", n)
+        frames.append(ep)
+    return recs, summarise(pd.concat(frames, ignore_index=True))
 
 
 # ------------------------------------------------------------------ the paper's findings

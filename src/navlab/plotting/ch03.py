@@ -62,3 +62,32 @@ def sinr_figure(runs: Sequence[Mapping]):
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def flights_figure(scene: Scene, runs: Sequence[dict], heat=None, title: str = ""):
+    """Heat map with the flights (left) and SINR along each flight (right)."""
+    import matplotlib.pyplot as plt
+
+    from navlab.envs.radio import heatmap
+
+    heat = heat if heat is not None else heatmap(scene, 4.0)
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.1, 1]})
+    draw_scene(a0, scene, heat=heat, paths={f"{r['algorithm']}": r["path"] for r in runs}, title=title)
+    for r in runs:
+        a1.plot(r["distance"], r["sinr"], color=ALGO_COLORS[r["algorithm"]],
+                label=f"{r['algorithm']}: avg {r['avg_sinr_db']:.1f} dB, {r['flight_distance_m']:.0f} m, "
+                      f"{'goal' if r['reached_goal'] else 'no goal'}")
+    a1.set_xlabel("distance flown (m)")
+    a1.set_ylabel("SINR (dB)")
+    a1.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def flights_summary(runs: Sequence[dict]) -> str:
+    """One line per flight."""
+    return "\n".join(f"{r['algorithm']}: avg SINR {r['avg_sinr_db']:.2f} dB (worst {r['worst_sinr_db']:.2f}, "
+                     f"best {r['best_sinr_db']:.2f}), {r['flight_distance_m']:.0f} m, "
+                     f"goal {'reached' if r['reached_goal'] else 'NOT reached'}, {r['collisions']} collisions"
+                     for r in runs)

@@ -121,3 +121,23 @@ def reward_field(field: dict, title: str = "") -> Figure:
     ax.set_title(title or field.get("title", ""))
     fig.tight_layout()
     return fig
+
+
+def side_by_side_figure(paths: dict[str, list[dict]], max_episodes: int = 4):
+    """One row of trajectories per agent (at most ``max_episodes`` columns)."""
+    from matplotlib.figure import Figure
+
+
+    names = list(paths)
+    k = min(max(len(p) for p in paths.values()), max_episodes)
+    fig = Figure(figsize=(2.8 * k, 2.9 * len(names)))
+    for r, n in enumerate(names):
+        for c in range(min(k, len(paths[n]))):
+            ax = fig.add_subplot(len(names), k, r * k + c + 1)
+            draw_episode(ax, paths[n][c])
+            ax.set_title(f"{n}, ep {c}", fontsize=8)
+            ax.tick_params(labelsize=6)
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+    fig.tight_layout()
+    return fig

@@ -12,51 +12,13 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import numpy as np
 import pandas as pd
 
-from navlab.envs.usv import RewardConfig, RewardConfigError, reward_terms, sample_layout, scenario_config
-
-
-def reward_field(gamma_oa: float, gamma_tc: float, delta: float = 5.0, beta: float = 25.0,
-                 scenario: str = "CA1", course_deg: float | None = None, layout_seed: int = 3,
-                 resolution: int = 81) -> dict:
-    """The reward R_TC + R_OA (Eqs. 10, 11) over the map of one scenario variation.
-
-    Args:
-        gamma_oa, gamma_tc, delta, beta: the weights (validated by :class:`RewardConfig`).
-        scenario: "CA1" | "CA2" | "CA3" (dynamic obstacles are frozen at their start positions).
-        course_deg: the WAM-V's course over ground in degrees (world frame); ``None`` means the
-            start->target direction.
-        layout_seed: which scenario variation (buoy placement) to draw.
-        resolution: grid points per axis.
-
-    Returns:
-        dict with ``x, y`` (1-D, m), ``reward, target_course, obstacle_avoidance`` (2-D, per step),
-        ``obstacles`` (k, 2), ``target``, ``start``, ``title``.
-    """
-    cfg = RewardConfig(gamma_oa=gamma_oa, gamma_tc=gamma_tc, delta=delta, beta=beta)
-    if resolution < 5:
-        raise ValueError(f"resolution must be >= 5 grid points, got {resolution}")
-    sc = scenario_config(scenario)
-    lay = sample_layout(sc, np.random.default_rng(layout_seed))
-    obstacles = np.vstack([lay.buoys, lay.vessel_pos]).reshape(-1, 2)
-    half = min(sc.workspace_radius, 110.0)
-    x = np.linspace(-half, half, resolution)
-    y = np.linspace(-half, half, resolution)
-    X, Y = np.meshgrid(x, y)
-    course = np.arctan2(*(lay.target - lay.start)[::-1]) if course_deg is None else np.deg2rad(course_deg)
-    bearing = np.arctan2(lay.target[1] - Y, lay.target[0] - X)
-    chi = course - bearing
-    d = np.hypot(X[..., None] - obstacles[:, 0], Y[..., None] - obstacles[:, 1])
-    terms = reward_terms(chi, d, cfg)
-    total = terms.target_course + terms.obstacle_avoidance
-    outside = np.hypot(X, Y) > sc.workspace_radius
-    total = np.where(outside, np.nan, total)
-    return {"x": x, "y": y, "reward": total, "target_course": terms.target_course,
-            "obstacle_avoidance": terms.obstacle_avoidance, "obstacles": obstacles, "target": lay.target,
-            "start": lay.start,
-            "title": f"{scenario}: γ_OA={gamma_oa:g}, γ_TC={gamma_tc:g}, δ={delta:g}, β={beta:g}"}
+from navlab.envs.usv import RewardConfigError
+# the computation behind the panels lives in the experiment and plotting layers; re-exported here
+# because the notebook and the panels call them by these names
+from navlab.experiments.ch04 import evaluate_side_by_side, reward_field  # noqa: F401
+from navlab.plotting.ch04 import side_by_side_figure  # noqa: F401
 
 
 def on_reward_change(gamma_oa: float, gamma_tc: float, delta: float, beta: float, course_deg: float | None = None,
@@ -97,55 +59,6 @@ def reward_panel(scenario: str = "CA1"):
         w.observe(redraw, names="value")
     redraw()
     return W.VBox([W.HBox(list(s.values())[:3]), W.HBox(list(s.values())[3:]), out]).add_class("navlab-panel")
-
-
-def evaluate_side_by_side(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0
-                          ) -> tuple[dict[str, list[dict]], pd.DataFrame]:
-    """Pretrained agents (user-trained first, else shipped) evaluated on the same ``n_episodes``
-    evaluation variations of ``scenario``.
-
-    Returns ``(paths, metrics)``: per agent the recorded episodes (``ch04.evaluate``'s
-    ``keep_paths``), and :func:`navlab.experiments.ch04.summarise`'s table (outcome percentages,
-    mean velocity and minimum distance per agent).
-    """
-    from navlab.experiments import ch04
-
-    names = list(names)
-    if not names:
-        raise ValueError("pick at least one agent, e.g. ['C_1_1', 'C_3_1']")
-    if n_episodes < 1:
-        raise ValueError("n_episodes must be >= 1")
-    frames, recs = [], {}
-    for n in names:
-        model = ch04.load_agent(scenario, n, seed)
-        ep = ch04.evaluate(model, scenario, ch04.reward_for(n), n_episodes, keep_paths=n_episodes)
-        recs[n] = ep.attrs["paths"]
-        ep.attrs = {}
-        ep.insert(0, "seed", seed)
-        ep.insert(0, "name", n)
-        frames.append(ep)
-    return recs, ch04.summarise(pd.concat(frames, ignore_index=True))
-
-
-def side_by_side_figure(paths: dict[str, list[dict]], max_episodes: int = 4):
-    """One row of trajectories per agent (at most ``max_episodes`` columns)."""
-    from matplotlib.figure import Figure
-
-    from navlab.plotting.ch04 import draw_episode
-
-    names = list(paths)
-    k = min(max(len(p) for p in paths.values()), max_episodes)
-    fig = Figure(figsize=(2.8 * k, 2.9 * len(names)))
-    for r, n in enumerate(names):
-        for c in range(min(k, len(paths[n]))):
-            ax = fig.add_subplot(len(names), k, r * k + c + 1)
-            draw_episode(ax, paths[n][c])
-            ax.set_title(f"{n}, ep {c}", fontsize=8)
-            ax.tick_params(labelsize=6)
-            ax.set_xlabel("")
-            ax.set_ylabel("")
-    fig.tight_layout()
-    return fig
 
 
 def compare_agents(names: Sequence[str], scenario: str = "CA1", n_episodes: int = 4, seed: int = 0

@@ -16,3 +16,4 @@ __all__ = [
     "ID_GROUND", "ID_NONE", "Lidar", "Terrain", "UltrasonicFilter", "Vehicle", "VehicleParams", "World",
     "avoid_distance", "dodge_speed", "forest", "load_map", "poisson_disk", "random_world", "speed_of_sound",
 ]
+from navlab.envs.aero import ch06 as _ch06  # noqa: E402,F401  (ch06 helper: registers navlab/SaferSACNav-v0)

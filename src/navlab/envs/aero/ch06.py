@@ -376,7 +376,8 @@ def _circle(xy: tuple[float, float], r: float, color: str) -> Any:
 def _register() -> None:
     from navlab.envs import register
 
-    register("navlab/SaferSACNav-v0", "navlab.envs.aero.ch06:SaferSACNavEnv")
+    # the registered default is the cheap quick-budget map (0.4 scale); Ch06Params() itself is the paper's size
+    register("navlab/SaferSACNav-v0", "navlab.envs.aero.ch06:SaferSACNavEnv", {"level": "map2", "scale": 0.4})
 
 
 _register()

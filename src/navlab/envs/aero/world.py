@@ -226,44 +226,48 @@ def poisson_disk(rng: np.random.Generator, bounds: Sequence[float], min_dist: fl
                  max_points: int | None = None) -> np.ndarray:
     """Bridson's Poisson-disk sampling: points in ``bounds`` no two closer than ``min_dist``.
 
-    Returns an ``(n, 2)`` array. Deterministic for a given ``rng`` state.
+    Each step takes a random active point, draws ``k`` candidates at distances in
+    ``[min_dist, 2·min_dist)`` around it (vectorised), and accepts the first one far enough from
+    every point in the surrounding grid cells; an active point without an acceptable candidate
+    retires. Returns an ``(n, 2)`` array; deterministic for a given ``rng`` state.
     """
     if min_dist <= 0:
         raise ValueError(f"min_dist must be > 0, got {min_dist}")
-    xmin, xmax, ymin, ymax = bounds
+    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
+    if not (xmin < xmax and ymin < ymax):
+        raise ValueError(f"bounds must be (xmin, xmax, ymin, ymax) with min < max, got {bounds}")
     cell = min_dist / math.sqrt(2)
     nx, ny = int(math.ceil((xmax - xmin) / cell)), int(math.ceil((ymax - ymin) / cell))
-    grid = -np.ones((nx, ny), dtype=int)
-    pts: list[tuple[float, float]] = []
+    grid = -np.ones((nx + 10, ny + 10), dtype=int)  # 5 cells of padding on each side
+    pts = np.zeros((nx * ny + 1, 2))
+    n = 0
     active: list[int] = []
 
-    def fits(p: tuple[float, float]) -> bool:
-        i, j = int((p[0] - xmin) / cell), int((p[1] - ymin) / cell)
-        for a in range(max(i - 2, 0), min(i + 3, nx)):
-            for b in range(max(j - 2, 0), min(j + 3, ny)):
-                q = grid[a, b]
-                if q >= 0 and (pts[q][0] - p[0]) ** 2 + (pts[q][1] - p[1]) ** 2 < min_dist ** 2:
-                    return False
-        return True
+    def add(p: np.ndarray) -> None:
+        nonlocal n
+        grid[int((p[0] - xmin) / cell) + 5, int((p[1] - ymin) / cell) + 5] = n
+        pts[n] = p
+        active.append(n)
+        n += 1
 
-    def add(p: tuple[float, float]) -> None:
-        grid[int((p[0] - xmin) / cell), int((p[1] - ymin) / cell)] = len(pts)
-        active.append(len(pts))
-        pts.append(p)
-
-    add((float(rng.uniform(xmin, xmax)), float(rng.uniform(ymin, ymax))))
-    while active and (max_points is None or len(pts) < max_points):
+    add(np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)]))
+    while active and (max_points is None or n < max_points):
         idx = int(rng.integers(len(active)))
         base = pts[active[idx]]
-        for _ in range(k):
-            rad, ang = rng.uniform(min_dist, 2 * min_dist), rng.uniform(0, 2 * math.pi)
-            p = (base[0] + rad * math.cos(ang), base[1] + rad * math.sin(ang))
-            if xmin <= p[0] < xmax and ymin <= p[1] < ymax and fits(p):
-                add(p)
-                break
+        rad = rng.uniform(min_dist, 2 * min_dist, k)
+        ang = rng.uniform(0, 2 * math.pi, k)
+        cand = base + np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
+        inside = (cand[:, 0] >= xmin) & (cand[:, 0] < xmax) & (cand[:, 1] >= ymin) & (cand[:, 1] < ymax)
+        i, j = int((base[0] - xmin) / cell) + 5, int((base[1] - ymin) / cell) + 5
+        near = grid[i - 5:i + 6, j - 5:j + 6].ravel()
+        near = pts[near[near >= 0]]
+        d2 = ((cand[:, None, :] - near[None, :, :]) ** 2).sum(axis=2)
+        ok = inside & np.all(d2 >= min_dist ** 2, axis=1)
+        if ok.any():
+            add(cand[int(np.argmax(ok))])
         else:
             active.pop(idx)
-    return np.asarray(pts, dtype=float).reshape(-1, 2)
+    return pts[:n].copy()
 
 
 @dataclass(frozen=True)
