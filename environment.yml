@@ -14,6 +14,8 @@ dependencies:
   - stable-baselines3>=2.4
   - pytorch>=2.3
   - pymunk>=6.6
+  - scikit-learn>=1.4
+  - scikit-image>=0.22
   - joblib>=1.3
   - tqdm>=4.66
   - ipywidgets>=8.1

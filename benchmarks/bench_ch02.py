@@ -60,7 +60,8 @@ def main(argv=None) -> None:
     pos = np.column_stack([rng.uniform(-5, 5, args.batch), rng.uniform(-5, 5, args.batch), np.full(args.batch, 3.0)])
     yaws = rng.uniform(-np.pi, np.pi, args.batch)
     reps = max(1, args.frames // args.batch)
-    batched = best_rate(lambda: [cam.render_batch(worlds, pos, yaws) for _ in range(reps)], reps * args.batch)
+    batched = best_rate(lambda: [cam.render_batch(worlds, pos, yaws, classes=False) for _ in range(reps)],
+                        reps * args.batch)
     print(f"depth 36x64, {args.batch} forests batched        {batched:10.0f} frames/s  ({batched / cartpole:.3f} x CartPole; aim 20 000)")
 
     lidar = Lidar(128, 180, 10, 32)

@@ -72,13 +72,18 @@ def test_save_is_all_or_nothing(tmp_path):
         def savefig(self, *a, **k):
             raise RuntimeError("disk full")
 
-    res = ExperimentResult("t", "smoke", [0], tables={"good": good}, figures={"bad": Broken()})
+    from navlab.claims import Decision, claim, claims_table
+
+    claims = claims_table([claim("c", "p", "o", Decision("undetermined", "rule: r; n"))])
+    res = ExperimentResult("t", "smoke", [0], tables={"good": good}, figures={"bad": Broken()}, claims=claims)
     with pytest.raises(RuntimeError):
         res.save(tmp_path / "out")
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
-    ok = ExperimentResult("t", "smoke", [0], tables={"good": good})
-    assert [p.name for p in ok.save(tmp_path / "out")] == ["good.csv"]
+    ok = ExperimentResult("t", "smoke", [0], tables={"good": good}, claims=claims)
+    assert [p.name for p in ok.save(tmp_path / "out")] == ["good.csv", "claims.csv", "meta.json"]
+    with pytest.raises(ValueError, match="no claims table"):
+        ExperimentResult("t", "smoke", [0], tables={"good": good}).save(tmp_path / "other")
 
 
 def test_seed_everything_validates_and_is_reproducible():

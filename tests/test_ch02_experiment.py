@@ -27,14 +27,13 @@ def test_run_returns_a_claims_table_and_figures(smoke_result, tmp_path):
     c = smoke_result.claims
     assert tuple(c.columns) == CLAIM_COLUMNS
     assert set(c["holds"]) <= set(HOLDS)
-    assert all(e.startswith("rule") or "rule" in e.split(";")[0] or e.startswith("needs") or e.startswith("all")
-               or e.startswith("mixed") or e.startswith("no ") for e in c["evidence"])
+    assert all(e.startswith("rule") for e in c["evidence"])  # each verdict names the rule that decided it
     # one seed decides nothing about seed spreads; the divergence claim needs the full budget
     div = c[c["claim"].str.contains("diverges")].iloc[0]
     assert div["holds"] == "undetermined"
     assert {"training_curves", "depth_grid", "trajectories", "table1"} <= set(smoke_result.figures)
     written = smoke_result.save(tmp_path / "out")
-    assert any(p.name == "claims.csv" for p in written) or (tmp_path / "out").exists()
+    assert {"claims.csv", "summary.csv", "table1.png"} <= {p.name for p in written}
 
 
 def test_references_behave_as_described():

@@ -76,3 +76,34 @@ def test_retrain_and_fly_short():
         np.testing.assert_allclose(r["path"][0], START_POINTS[1])
     with pytest.raises(ValueError, match="omega2"):
         w.retrain_and_fly(1.0, 0, default_scene(), budget="smoke", timesteps=10)
+
+
+def test_path_sinr_reads_a_path_of_ones_own():
+    import math
+
+    import numpy as np
+    import pytest
+
+    from navlab.envs.connectivity_city import GOAL, START_POINTS
+    from navlab.envs.radio import sinr_db
+    from navlab.experiments.ch03 import path_sinr
+    from navlab.widgets.ch03 import on_path_change, path_panel, path_through
+
+    straight = path_sinr([START_POINTS[0], GOAL])
+    assert straight["length_m"] == pytest.approx(math.dist(START_POINTS[0], GOAL))
+    # the samples are the model's SINR at those points, the average is their mean
+    pts = np.column_stack([straight["points"], np.full(len(straight["points"]), 100.0)])
+    from navlab.envs.connectivity_city import default_scene
+    np.testing.assert_allclose(straight["sinr_db"], sinr_db(pts, default_scene()))
+    assert straight["avg_sinr_db"] == pytest.approx(straight["sinr_db"].mean())
+    detour = path_sinr(path_through(0, [(450, 100), (450, 450)]))
+    assert detour["length_m"] > straight["length_m"]
+    assert detour["avg_sinr_db"] != pytest.approx(straight["avg_sinr_db"])
+    with pytest.raises(ValueError, match="area"):
+        path_sinr([(0, 0), (600, 10)])
+    with pytest.raises(ValueError, match="waypoints"):
+        path_sinr([(0, 0)])
+    fig, path = on_path_change(1, [(100, 200), (200, 350)])
+    assert len(fig.axes) >= 2 and path["length_m"] > 0
+    ui = path_panel()
+    assert "navlab-panel" in ui._dom_classes

@@ -102,3 +102,20 @@ def test_plots_handle_empty_and_full_data():
     for fig in (plots.boxplots(ep), plots.ttc_pet(ep), plots.ttc_pet(ep.assign(pet=np.nan)),
                 plots.speed_clearance(__import__("navlab.experiments.ch04", fromlist=["x"]).summarise(ep))):
         fig.savefig(__import__("io").BytesIO(), format="png")
+
+
+def test_episode_readout_shows_the_trade_off_of_the_weights():
+    """A large γ_OA against a small γ_TC pays for the detour; a large γ_TC for the straight line."""
+    import pytest
+
+    from navlab.envs.usv import RewardConfigError
+    from navlab.widgets.ch04 import episode_readout
+
+    timid = episode_readout(5.0, 0.025, 5.0, 25.0).set_index("path")["return"]
+    eager = episode_readout(0.1, 0.5, 5.0, 25.0).set_index("path")["return"]
+    assert timid.idxmax() != "straight" and eager.idxmax() == "straight"
+    ro = episode_readout(1.0, 0.05, 5.0, 25.0)
+    assert (ro["return"] - (ro["sum_R_TC"] + ro["sum_R_OA"] + ro["terminal"])).abs().max() < 1e-9
+    assert (ro["sum_R_OA"] <= 0).all() and (ro["sum_R_TC"] > 0).all()
+    with pytest.raises((RewardConfigError, ValueError)):
+        episode_readout(-1.0, 0.05, 5.0, 25.0)

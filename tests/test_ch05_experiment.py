@@ -121,3 +121,13 @@ def test_train_runs_resume_and_record(tmp_path, monkeypatch):
     assert rec.budget == "smoke" and rec.algorithm_path == "navlab.agents.sb3.ddpg:TwoRateDDPG"
     assert rec.extra["steps_reached"] == T.TRAIN_STEPS("smoke") and rec.extra["quality_floor"]["metric"]
     assert "navlab train ch05" in rec.command
+
+
+def test_classifier_table_is_reproducible_and_has_both_splits():
+    a = ch05.classifier_table("smoke", tests=[0])
+    b = ch05.classifier_table("smoke", tests=[0])
+    cols = ["test", "split", "classifier", "set"] + ch05.SCORE_COLS
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert set(a.split) == {"paper", "grouped"}
+    t4 = ch05.table4_ours(a, "paper")
+    assert list(t4.classifier) == ["CNN5", "CNN6", "L2R-LR", "L-SVM"] and (t4.ms_per_image > 0).all()

@@ -57,7 +57,6 @@ FUZZ_STEPS = 10_000
 #: (issue 8). Each is a strict xfail: once the env is fixed the test passes, the xfail turns into
 #: a failure, and the entry must be deleted. (test name, env id) -> what is wrong.
 KNOWN_VIOLATIONS: dict[tuple[str, str], str] = {
-    ("bad_actions", "navlab/RLIBVS-v0"): "ServoEnv.step() accepts a NaN action",
 }
 
 

@@ -64,3 +64,80 @@ def test_check_prediction_refuses_a_missing_length():
 
     with pytest.raises(ValueError, match="missed the goal"):
         check_prediction("longer", {0.01: 12.0, 0.3: math.nan})
+
+
+# --------------------------------------------------------------------------- exercise 1b: Bellman sweeps
+def _q_pi_right(q, model, policy, gamma):
+    follow = (policy[model.next_state] * q[model.next_state]).sum(-1)
+    return model.reward + gamma * np.where(model.terminal, 0.0, follow)
+
+
+def _q_star_right(q, model, gamma):
+    return model.reward + gamma * np.where(model.terminal, 0.0, q[model.next_state].max(-1))
+
+
+def test_bellman_check_accepts_the_equations():
+    from navlab.exercises.ch01 import check_bellman_backups
+
+    assert "correct" in check_bellman_backups(_q_pi_right, _q_star_right)
+    assert check_bellman_backups(lambda *a: None, lambda *a: None) == NOT_ATTEMPTED
+
+
+@pytest.mark.parametrize("wrong", ["no_terminal_pi", "no_terminal_star", "max_in_q_pi", "policy_at_s", "mean_in_q_star"])
+def test_bellman_check_rejects_plausible_mistakes(wrong):
+    from navlab.exercises.ch01 import check_bellman_backups
+
+    def q_pi(q, model, policy, gamma):
+        if wrong == "no_terminal_pi":  # bootstraps after the goal / an obstacle
+            return model.reward + gamma * (policy[model.next_state] * q[model.next_state]).sum(-1)
+        if wrong == "max_in_q_pi":  # the optimality equation where the expectation belongs
+            return _q_star_right(q, model, gamma)
+        if wrong == "policy_at_s":  # π(·|s) instead of π(·|s')
+            follow = (policy[:, None, :] * q[model.next_state]).sum(-1)
+            return model.reward + gamma * np.where(model.terminal, 0.0, follow)
+        return _q_pi_right(q, model, policy, gamma)
+
+    def q_star(q, model, gamma):
+        if wrong == "no_terminal_star":
+            return model.reward + gamma * q[model.next_state].max(-1)
+        if wrong == "mean_in_q_star":  # the uniform policy's expectation, not the max
+            return model.reward + gamma * np.where(model.terminal, 0.0, q[model.next_state].mean(-1))
+        return _q_star_right(q, model, gamma)
+
+    with pytest.raises(AssertionError, match="expected"):
+        check_bellman_backups(q_pi, q_star)
+
+
+def test_solve_q_fixed_points_and_the_epsilon_effect():
+    """q_* gives the shortest (cliff-side) path; the ε-greedy fixed point keeps away from the cliff,
+    further with a larger ε; both satisfy their Bellman equation."""
+    from navlab.experiments.ch01 import (SETUPS, _bellman_backup, _eps_policy_fast, epsilon_greedy_policy,
+                                         solve_q, tabular_model, values_beside_cliff)
+
+    env = SETUPS["cliff_world"].env()
+    model = tabular_model(env)
+    q_star = solve_q(env, 1.0)
+    np.testing.assert_allclose(_bellman_backup(q_star, model, 1.0), q_star, atol=1e-6)
+    q_eps = solve_q(env, 1.0, 0.1)
+    np.testing.assert_allclose(_bellman_backup(q_eps, model, 1.0, epsilon_greedy_policy(q_eps, 0.1)), q_eps, atol=1e-6)
+    np.testing.assert_allclose(_eps_policy_fast(q_eps, 0.1), epsilon_greedy_policy(q_eps, 0.1))
+    lens = {e: {k: len(p) - 1 for k, p in values_beside_cliff(env, e).attrs["paths"].items()} for e in (0.0, 0.1, 0.3)}
+    assert lens[0.0]["q_learning"] == lens[0.0]["sarsa"] == 10 == lens[0.3]["q_learning"]
+    assert 10 < lens[0.1]["sarsa"] < lens[0.3]["sarsa"]
+
+
+# --------------------------------------------------------------------------- exercise 3: own map, several seeds
+CORRIDOR = "...........\n...........\n.#########.\nS.........G\n.#########."
+
+
+def test_own_map_check_accepts_a_corridor_and_rejects_lucky_or_wrong_maps():
+    from navlab.exercises.ch01 import check_own_map
+
+    assert "correct" in check_own_map(CORRIDOR)
+    assert check_own_map(None) == NOT_ATTEMPTED
+    with pytest.raises(AssertionError, match="mean − std"):  # an open row: no reason to detour
+        check_own_map("...........\nS.........G")
+    with pytest.raises(AssertionError):  # the cliff world: SARSA keeps only ~1 row away here, < 4 steps
+        check_own_map(".........\n.........\n.........\nSCCCCCCCG")
+    with pytest.raises(ValueError, match="3 seeds"):  # one seed could be lucky
+        check_own_map(CORRIDOR, seeds=[0])

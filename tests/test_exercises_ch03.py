@@ -105,3 +105,128 @@ def test_disagreement_check_on_the_pretrained_agents():
     assert "correct" in ex.check_disagreement(best)
     with pytest.raises(ValueError):
         ex.check_disagreement((0, 110.0, 200.0))  # inside building 0
+
+
+# ------------------------------------------------------------------ exercise 1, graded in parts
+@pytest.mark.parametrize("start", range(len(START_POINTS)))
+def test_broken_line_check_needs_the_parts_not_only_the_total(start):
+    s = START_POINTS[start]
+    dx, dy = abs(GOAL[0] - s[0]), abs(GOAL[1] - s[1])
+    diag, straight = math.sqrt(2) * min(dx, dy), max(dx, dy) - min(dx, dy)
+    over = diag + straight - math.hypot(dx, dy)
+    assert "correct" in ex.check_broken_line((diag, straight, over), start)
+    assert "correct" in ex.check_broken_line((round(diag), round(straight), round(over)), start)
+    wrong = {
+        "one imported call: the total as diagonal, nothing straight": (ex.octile_length(s, GOAL), 0.0, over),
+        "diagonal without sqrt(2)": (min(dx, dy), straight, over),
+        "parts swapped": (straight, diag, over),
+        "the broken line's length as the overhead": (diag, straight, diag + straight),
+    }
+    for why, answer in wrong.items():
+        with pytest.raises(AssertionError):
+            ex.check_broken_line(answer, start)
+    with pytest.raises(AssertionError, match="three numbers"):
+        ex.check_broken_line(over, start)
+    assert ex.check_broken_line(None) == ex.NOT_ATTEMPTED
+
+
+# ------------------------------------------------------------------ exercise 4: DQN's TD loss vs SB3's
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def dqn_batch():
+    from navlab.experiments.ch03 import dqn_fixed_batch
+
+    return dqn_fixed_batch(seed=0)
+
+
+def _td(batch, next_q, dones=True, loss="huber", q_sa=None):
+    idx = np.arange(len(batch.actions))
+    q = batch.q_online[idx, batch.actions] if q_sa is None else q_sa
+    target = batch.rewards + batch.gamma * (1 - batch.dones if dones else 1.0) * next_q.max(1)
+    if loss == "huber":
+        return torch.nn.functional.smooth_l1_loss(torch.tensor(q), torch.tensor(target)).item()
+    return float(np.mean((q - target) ** 2))
+
+
+def test_dqn_batch_is_fixed_and_has_what_the_exercise_needs(dqn_batch):
+    from navlab.experiments.ch03 import dqn_fixed_batch
+
+    again = dqn_fixed_batch(seed=0)
+    np.testing.assert_array_equal(again.actions, dqn_batch.actions)
+    assert again.sb3_loss == pytest.approx(dqn_batch.sb3_loss)
+    assert dqn_batch.dones.sum() >= 1 and (dqn_batch.dones == 0).any()  # terminal transitions are in it
+    assert not np.allclose(dqn_batch.q_next_online, dqn_batch.q_next_target)  # the target net lags
+
+
+def test_dqn_check_accepts_the_td_loss_and_rejects_plausible_mistakes(dqn_batch):
+    b = dqn_batch
+    assert "correct" in ex.check_dqn_td_loss(lambda bb: _td(bb, bb.q_next_target), b)
+    assert ex.check_dqn_td_loss(lambda bb: None, b) == ex.NOT_ATTEMPTED
+    wrong = {
+        "online net": (lambda bb: _td(bb, bb.q_next_online), "online net"),
+        "mse": (lambda bb: _td(bb, bb.q_next_target, loss="mse"), "squared error"),
+        "no done": (lambda bb: _td(bb, bb.q_next_target, dones=False), "terminal"),
+        "max not taken action": (lambda bb: _td(bb, bb.q_next_target, q_sa=bb.q_online.max(1)), "action taken"),
+    }
+    for why, (fn, named) in wrong.items():
+        with pytest.raises(AssertionError, match=named):
+            ex.check_dqn_td_loss(fn, b)
+
+
+# ------------------------------------------------------------------ exercise 5: A2C vs SB3
+@pytest.fixture(scope="module")
+def a2c_batch():
+    from navlab.experiments.ch03 import a2c_fixed_rollout
+
+    return a2c_fixed_rollout(seed=0)
+
+
+def _adv(r, v, st, lv, ld, g, cut=True, bootstrap=True, baseline=True):
+    T = len(r)
+    ret = np.zeros_like(r)
+    nxt = lv * (1 - ld) if bootstrap else np.zeros_like(lv)
+    for t in reversed(range(T)):
+        if t < T - 1 and cut:
+            nxt = nxt * (1 - st[t + 1])
+        ret[t] = r[t] + g * nxt
+        nxt = ret[t]
+    return ret - v if baseline else ret
+
+
+def test_a2c_rollout_has_episode_ends(a2c_batch):
+    assert a2c_batch.episode_starts[1:].sum() >= 1
+    np.testing.assert_allclose(a2c_batch.returns, a2c_batch.advantages + a2c_batch.values, rtol=1e-5)
+
+
+def test_a2c_advantage_check_accepts_n_step_returns_and_rejects_mistakes(a2c_batch):
+    assert "correct" in ex.check_a2c_advantages(_adv, a2c_batch)
+    assert ex.check_a2c_advantages(lambda *a: None, a2c_batch) == ex.NOT_ATTEMPTED
+    for mistake in ({"cut": False}, {"bootstrap": False}, {"baseline": False}):
+        with pytest.raises(AssertionError, match="expected"):
+            ex.check_a2c_advantages(lambda *a, m=mistake: _adv(*a, **m), a2c_batch)
+    # ignoring last_dones: the bootstrap after an ended episode
+    with pytest.raises(AssertionError, match="expected"):
+        ex.check_a2c_advantages(lambda r, v, st, lv, ld, g: _adv(r, v, st, lv, np.zeros_like(ld), g), a2c_batch)
+
+
+def test_a2c_loss_check_accepts_sb3s_losses_and_rejects_mistakes(a2c_batch):
+    def right(adv, ret, v, logp, ent):
+        return -(adv * logp).mean(), ((ret - v) ** 2).mean(), -ent.mean()
+
+    assert "correct" in ex.check_a2c_losses(right, a2c_batch)
+    assert ex.check_a2c_losses(lambda *a: None, a2c_batch) == ex.NOT_ATTEMPTED
+    wrong = {
+        "policy_loss": lambda adv, ret, v, logp, ent: ((adv * logp).mean(), ((ret - v) ** 2).mean(), -ent.mean()),
+        "value_loss": lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), np.abs(ret - v).mean(), -ent.mean()),
+        "entropy_loss": lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), ((ret - v) ** 2).mean(), ent.mean()),
+    }
+    for name, fn in wrong.items():
+        with pytest.raises(AssertionError, match=name):
+            ex.check_a2c_losses(fn, a2c_batch)
+    # the value loss against V of the *next* state is another classic slip
+    with pytest.raises(AssertionError, match="value_loss"):
+        ex.check_a2c_losses(lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), ((ret - np.roll(v, -1, 0)) ** 2).mean(),
+                                                            -ent.mean()), a2c_batch)

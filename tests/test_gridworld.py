@@ -148,12 +148,6 @@ def test_plot_grid_labels_each_path_with_its_length():
     assert len(fig.axes) == 2  # the map and the Q colour bar
 
 
-def test_old_plotting_module_name_still_imports():
-    from navlab.plotting import ch01, gridworld
-
-    assert gridworld.plot_grid is ch01.plot_grid
-
-
 def test_bfs_returns_none_when_goal_is_walled_off():
     env = GridWorld.from_text("S#G\n.#.\n")
     assert bfs_shortest_path(env) is None

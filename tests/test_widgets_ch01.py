@@ -46,3 +46,25 @@ def test_panel_button_runs_the_callback():
     assert run.env.name == "cliff_world"
     assert set(run.results) == {"q_learning", "sarsa"}
     assert len(run.results["sarsa"].history) == PANEL_EPISODES("smoke")  # the panel's episodes slider
+
+
+def test_epsilon_values_feel_it_first():
+    """ε moves SARSA's values and path, not Q-learning's (q_* does not depend on ε)."""
+    import numpy as np
+
+    from navlab.widgets.ch01 import epsilon_panel, epsilon_values
+
+    fig0, v0 = epsilon_values(0.02)
+    fig1, v1 = epsilon_values(0.3)
+    np.testing.assert_allclose(v0["q_learning"], v1["q_learning"])
+    beside = v0["row"] == v0["row"].max()
+    # exploring costs more beside the cliff (the cell above the goal keeps its 100 either way)
+    assert (v1["sarsa"][beside] <= v0["sarsa"][beside] + 1e-9).all()
+    assert v1["sarsa"][beside].mean() < v0["sarsa"][beside].mean() - 5
+    assert len(v1.attrs["paths"]["sarsa"]) > len(v0.attrs["paths"]["sarsa"])
+    assert len(fig1.axes) == 2
+    with pytest.raises(ValueError, match="epsilon"):
+        epsilon_values(1.5)
+    ui = epsilon_panel()
+    assert "navlab-panel" in ui._dom_classes
+    ui.children[0].value = 0.2  # the slider redraws

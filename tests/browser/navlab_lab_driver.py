@@ -234,7 +234,7 @@ window.__navlab = {
     nb.content.widgets.forEach((c, i) => {
       if (c.model.type === 'code') {
         c.model.outputs.toJSON().filter(o => o.output_type === 'error').forEach(o =>
-          found.push({cell: i, text: strip(o.ename + ': ' + o.evalue + '\n' + (o.traceback || []).join('\n')).slice(-1500)}));
+          found.push({cell: i, text: strip(o.ename + ': ' + o.evalue) + '\n' + strip((o.traceback || []).join('\n')).slice(-1500)}));
       }
       c.node.querySelectorAll('.jp-OutputArea-output').forEach(e => {
         const t = e.textContent || '';
@@ -258,6 +258,16 @@ window.__navlab = {
     });
     return out;
   },
+  busy: {},
+  watch(path) {
+    // count the kernel's busy phases: every widget message the kernel handles makes one
+    const nb = this.notebook(path);
+    if (nb.__navlabWatched) return;
+    nb.__navlabWatched = true;
+    this.busy[path] = 0;
+    nb.sessionContext.statusChanged.connect((_, status) => { if (status === 'busy') this.busy[path] += 1; });
+  },
+  busyCount(path) { return this.busy[path] || 0; },
   panels(path) {
     const nb = this.notebook(path);
     return Array.from(nb.node.querySelectorAll('.%(cls)s')).filter(p => !p.parentElement.closest('.%(cls)s'));
@@ -339,7 +349,7 @@ def run_all_cells(page, server: LabServer, path: str, timeout_s: float = 600.0) 
     return res
 
 
-def count_panels(page, path: str, timeout_s: float = 60.0) -> int:
+def count_panels(page, path: str, timeout_s: float = 30.0) -> int:
     """Number of top-level ``.navlab-panel`` containers, once widget views have had time to render."""
     try:
         page.wait_for_function("p => window.__navlab.panels(p).length > 0", arg=path, timeout=timeout_s * 1000,
@@ -409,37 +419,62 @@ def _pick_other_option(panel) -> str | None:
     return f"select: {[texts[values.index(c)] for c in chosen if c in values]} -> {texts[values.index(others[0])]!r}"
 
 
+def _images_digest(page, path: str, index: int) -> str:
+    return _digest(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
+
+
+def _after_action(page, path: str, busy_before: int, what: str, timeout_s: float) -> None:
+    """Wait for the kernel to take up the message an action sent (its busy count rises) and go idle."""
+    try:
+        page.wait_for_function("([p, n]) => window.__navlab.busyCount(p) > n", arg=[path, busy_before],
+                               timeout=60_000, polling=100)
+    except Exception as err:  # noqa: BLE001 - Playwright's TimeoutError; say what it means
+        raise AssertionError(f"{path}: {what} never reached the kernel (no busy status within 60 s)") from err
+    wait_idle(page, path, timeout_s, settle_s=0.5)
+
+
 def exercise_panel(page, path: str, index: int, timeout_s: float = 300.0, change_wait_s: float = 10.0) -> PanelRun:
     """Move panel ``index``'s first slider (else pick another option in its first drop-down), then press
-    its first button if any; after each step wait for the kernel to settle and record the image digest
-    (after the press, up to ``change_wait_s`` more for the new image to render)."""
+    its first button if any. After each step: wait until the kernel has taken up the widget message and
+    is idle again, then record the panel's image digest; after the last step wait up to
+    ``change_wait_s`` more for a new image to render."""
     run = PanelRun(index)
     t0 = time.monotonic()
     panel = _panel_locator(page, index)
     panel.scroll_into_view_if_needed()
-    run.before = _digest(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
-    moved = _move_first_slider(page, panel) or _pick_other_option(panel)
+    page.evaluate("p => window.__navlab.watch(p)", path)
     buttons = panel.locator("button.widget-button")
-    if moved is None and buttons.count() == 0:
+    has_button = buttons.count() > 0
+    run.before = _images_digest(page, path, index)
+    busy = page.evaluate("p => window.__navlab.busyCount(p)", path)
+    moved = _move_first_slider(page, panel) or _pick_other_option(panel)
+    if moved is None and not has_button:
         raise AssertionError(f"panel {index} has no slider, drop-down or button to drive (see CONTRIBUTING.md)")
-    run.moved = moved or "(no slider or drop-down)"
-    time.sleep(1.0)  # let the change reach the kernel before asking whether it is idle
-    wait_idle(page, path, timeout_s)
-    run.after_move = _digest(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
-    if buttons.count():
+    if moved is not None:
+        run.moved = moved
+        _after_action(page, path, busy, moved, timeout_s)
+    else:
+        run.moved = "(no slider or drop-down)"
+    run.after_move = _images_digest(page, path, index)
+    last = run.after_move if has_button else run.before  # the last step must change the figure
+    if has_button:
         button = buttons.first
         run.pressed = button.inner_text().strip() or button.get_attribute("title") or "button"
+        busy = page.evaluate("p => window.__navlab.busyCount(p)", path)
         button.scroll_into_view_if_needed()
         button.click()
-        time.sleep(1.0)
-        wait_idle(page, path, timeout_s)
-        # the view re-renders after the kernel's last message: give the new image a moment
-        deadline = time.monotonic() + change_wait_s
-        while time.monotonic() < deadline:
-            run.after_press = _digest(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
-            if run.after_press != run.after_move:
-                break
-            time.sleep(0.5)
+        _after_action(page, path, busy, f"pressing {run.pressed!r}", timeout_s)
+    # the view re-renders after the kernel's last message: give the new image a moment
+    deadline = time.monotonic() + change_wait_s
+    while True:
+        now = _images_digest(page, path, index)
+        if now != last or time.monotonic() > deadline:
+            break
+        time.sleep(0.5)
+    if has_button:
+        run.after_press = now
+    else:
+        run.after_move = now
     run.final_images = len(page.evaluate("([p, i]) => window.__navlab.images(p, i)", [path, index]))
     run.seconds = time.monotonic() - t0
     return run
@@ -468,11 +503,15 @@ def toasts(page) -> list[str]:
     return [t.strip() for t in page.locator(".Toastify__toast").all_inner_texts()]
 
 
-def screenshot(page, name: str) -> Path | None:
-    """Save a screenshot of the page under ``results/browser/``; returns its path (None if it failed)."""
+def screenshot(page, name: str, notebook: str | None = None, cell: int | None = None) -> Path | None:
+    """Save a screenshot of the page under ``results/browser/`` (scrolled to ``cell`` of ``notebook``
+    when given); returns its path, or None when the page could not be photographed."""
     SCREENSHOT_DIR.mkdir(parents=True, exist_ok=True)
     path = SCREENSHOT_DIR / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
     try:
+        if notebook is not None and cell is not None:
+            page.evaluate("([p, i]) => window.__navlab.notebook(p).content.widgets[i].node.scrollIntoView()",
+                          [notebook, cell])
         page.screenshot(path=str(path), timeout=30_000)
         return path
     except Exception:  # noqa: BLE001 - a dead page cannot be photographed; the failure is reported anyway

@@ -32,10 +32,11 @@ def test_notebooks_are_found():
 @pytest.mark.slow
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=[n.split(".")[0] for n in NOTEBOOKS])
 def test_notebook_runs_and_panels_respond_in_browser(notebook, lab_server, lab_page):
-    page, t0, log = lab_page, time.monotonic(), []
+    page, t0, log, bad_cell = lab_page, time.monotonic(), [], None
     try:
         run = run_all_cells(page, lab_server, notebook, timeout_s=RUN_ALL_TIMEOUT_S)
         log.append(f"opened in {run.open_s:.1f} s, ran all cells in {run.run_s:.1f} s ({run.run_all_result})")
+        bad_cell = run.errors[0]["cell"] if run.errors else None
         assert not run.errors, f"{notebook}: cells show errors:\n" + "\n---\n".join(
             f"cell {e['cell']}: {e['text']}" for e in run.errors)
         assert not run.not_run, f"{notebook}: code cells {run.not_run} never ran ({run.run_all_result})"
@@ -51,17 +52,18 @@ def test_notebook_runs_and_panels_respond_in_browser(notebook, lab_server, lab_p
             assert problem is None, problem
 
         errors = page.evaluate("p => window.__navlab.errors(p)", notebook)
+        bad_cell = errors[0]["cell"] if errors else None
         assert not errors, f"{notebook}: errors after using the panels:\n" + "\n---\n".join(
             f"cell {e['cell']}: {e['text']}" for e in errors)
         news = [t for t in toasts(page) if "news" in t.lower()]
         assert not news, f"JupyterLab's news pop-up is showing: {news}"
     except BaseException as err:
-        shot = screenshot(page, notebook.split(".")[0])
+        shot = screenshot(page, notebook.split(".")[0], notebook=notebook, cell=bad_cell)
         print(f"[browser] {notebook} FAILED; screenshot: {shot}")
         print("[browser] " + "\n[browser] ".join(log))
         print(f"[browser] server log tail:\n{lab_server.log_tail(40)}")
         if isinstance(err, AssertionError):
-            raise AssertionError(f"{err}\nscreenshot: {shot}") from err
+            raise AssertionError(f"{err}\nscreenshot: {shot}") from None
         raise
     finally:
         lab_server.shutdown_kernels()
@@ -158,10 +160,13 @@ def test_news_popup_is_off_with_the_kits_config(lab_server, lab_page, chromium_b
     try:
         t0 = time.monotonic()
         shown = news_toast(page, plain, wait_s=60)
+        delay = time.monotonic() - t0
         assert shown, "control: without the kit's config JupyterLab should ask about news (did JupyterLab change?)"
-        print(f"[browser] control: the news pop-up showed {time.monotonic() - t0:.1f} s after opening /lab")
+        print(f"[browser] control: the news pop-up showed {delay:.1f} s after opening /lab")
         t0 = time.monotonic()
-        assert not news_toast(lab_page, lab_server, wait_s=10), "the news pop-up shows despite jupyter-config/"
+        # watch at least twice as long as the control needed to show it
+        assert not news_toast(lab_page, lab_server, wait_s=max(5.0, delay)), \
+            "the news pop-up shows despite jupyter-config/"
         print(f"[browser] news pop-up: shown without the kit's config ({shown[0][:60]!r}), absent with it "
               f"({time.monotonic() - t0:.1f} s watched)")
     finally:

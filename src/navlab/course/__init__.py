@@ -12,10 +12,10 @@ The package has one module per job:
   copy holding a hidden test or a solution (:func:`check_student_copy`);
 * :mod:`navlab.course.a1_tabular_control` — what A1 calls: :func:`train_with_update` (tabular TD
   control driven by an update function a student writes), :func:`is_implemented`,
-  :func:`compare_on_map`, :func:`cliff_side_cells`;
+  :func:`compare_on_map`, :func:`cliff_side_cells`, :func:`safe_path_effect` (Q5's grade);
 * :mod:`navlab.course.a2_reward_design` — what A2 calls: :data:`CA1_TARGET`,
   :func:`evaluate_pretrained`, :func:`pretrained_grid_table`, :func:`term_is_implemented`,
-  :func:`shaped_env` and :func:`finetune_with_term` (the wrapper is
+  :func:`shaped_env`, :func:`finetune_with_term` and its control run :func:`finetune_control` (the wrapper is
   :class:`navlab.envs.wrappers.ShapedReward`);
 * :mod:`navlab.course.command` — the command line::
 
@@ -29,13 +29,15 @@ Every public name is importable from ``navlab.course`` itself, which is what the
 otter is an instructor's tool: it comes with the ``course`` extra (``pip install -e '.[course]'``).
 """
 
-from navlab.course.a1_tabular_control import UpdateFn, cliff_side_cells, compare_on_map, is_implemented, train_with_update
+from navlab.course.a1_tabular_control import (UpdateFn, cliff_side_cells, compare_on_map, is_implemented, safe_path_effect,
+                                             train_with_update)
 from navlab.course.a2_reward_design import (
     CA1_TARGET,
     RewardTarget,
     ShapedReward,
     TermFn,
     evaluate_pretrained,
+    finetune_control,
     finetune_with_term,
     grid_name,
     kit_metrics,
@@ -68,5 +70,6 @@ __all__ = [
     "check_student_copy", "cliff_side_cells", "compare_on_map", "evaluate_pretrained", "finetune_with_term", "grade",
     "grid_name", "is_implemented", "kit_metrics", "list_assignments", "locate_build", "main", "master_notebook",
     "master_secrets", "master_tests", "notebook_grader", "parse_results", "pretrained_grid_table", "run_master_test",
+    "safe_path_effect", "finetune_control",
     "shaped_env", "term_is_implemented", "train_with_update", "walk_master",
 ]

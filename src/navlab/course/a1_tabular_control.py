@@ -12,7 +12,7 @@ import pandas as pd
 
 from navlab.experiments.ch01 import cliff_side_cells
 
-__all__ = ["UpdateFn", "cliff_side_cells", "compare_on_map", "is_implemented", "train_with_update"]
+__all__ = ["UpdateFn", "cliff_side_cells", "compare_on_map", "is_implemented", "safe_path_effect", "train_with_update"]
 
 UpdateFn = Callable[..., float]
 """``update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon) -> new Q(s, a)``.
@@ -102,3 +102,18 @@ def compare_on_map(env, algorithms: Mapping[str, Callable[[int], Any]], seeds: S
             "last_return": float(np.mean([t["return"].mean() for t in tail])),
         })
     return pd.DataFrame(rows), results
+
+
+def safe_path_effect(env, runs: Mapping[str, Sequence[Any]], safe: str = "sarsa", risky: str = "q_learning"):
+    """Does the safe-path effect appear on ``env``? ``runs`` as returned by :func:`compare_on_map`
+    (name → per-seed ``TabularResult``). The rule (:func:`navlab.claims.greater`, at least 2 seeds
+    each): the greedy paths of ``risky`` (Q-learning) have more cells beside a cliff than those of
+    ``safe`` (SARSA) beyond the spread over seeds — mean − std of one above mean + std of the other.
+    Returns a :class:`navlab.claims.Decision` (``holds`` "yes" when the effect is shown)."""
+    from navlab import claims as C
+
+    for name in (safe, risky):
+        if name not in runs:
+            raise ValueError(f"runs has no {name!r}; it has {list(runs)}")
+    cells = {name: [float(cliff_side_cells(env, r.greedy_path(env))) for r in runs[name]] for name in (risky, safe)}
+    return C.greater(cells[risky], cells[safe], names=(f"{risky} cliff-side cells", f"{safe} cliff-side cells"))

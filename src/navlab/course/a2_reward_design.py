@@ -16,7 +16,7 @@ import pandas as pd
 from navlab.envs.wrappers import ShapedReward, TermFn
 
 __all__ = ["CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained", "finetune_with_term",
-           "grid_name", "kit_metrics", "pretrained_grid_table", "shaped_env", "term_is_implemented"]
+           "finetune_control", "grid_name", "kit_metrics", "pretrained_grid_table", "shaped_env", "term_is_implemented"]
 
 
 @dataclass(frozen=True)
@@ -93,10 +93,11 @@ def evaluate_pretrained(config, target: RewardTarget = CA1_TARGET, seed: int = 0
 
 
 def pretrained_grid_table(target: RewardTarget = CA1_TARGET, seed: int = 0, episodes: int | None = None,
-                          progress: bool = True) -> pd.DataFrame:
+                          progress: bool = True, verdict: bool = False) -> pd.DataFrame:
     """Every pretrained grid agent of ``target.scenario`` evaluated by the kit on ``episodes``
     variations (default ``target.episodes``): weights, success rate, clearance, other outcomes
-    (fractions) and whether the target's thresholds are met — in a column ``meets_target`` when
+    (fractions). With ``verdict=True`` (for instructors; the student copy must not print Q2's
+    answer) also whether the target's thresholds are met — in a column ``meets_target`` when
     ``episodes`` is the target's own number, else ``meets_thresholds_on_<n>`` (not the target)."""
     from dataclasses import replace
 
@@ -113,9 +114,11 @@ def pretrained_grid_table(target: RewardTarget = CA1_TARGET, seed: int = 0, epis
         config = ch04.reward_for(name)
         ep, metrics = evaluate_pretrained(config, replace(target, episodes=n), seed)
         rates = outcome_rates(ep["outcome"], labels=False)
-        rows.append({"agent": name, "gamma_oa": config.gamma_oa, "gamma_tc": config.gamma_tc, **metrics,
-                     **{k: v / 100.0 for k, v in rates.items() if k != "target_reached"},
-                     met_column: target.met(metrics), "episodes": n})
+        row = {"agent": name, "gamma_oa": config.gamma_oa, "gamma_tc": config.gamma_tc, **metrics,
+               **{k: v / 100.0 for k, v in rates.items() if k != "target_reached"}}
+        if verdict:
+            row[met_column] = target.met(metrics)
+        rows.append({**row, "episodes": n})
     return pd.DataFrame(rows)
 
 
@@ -170,3 +173,16 @@ def finetune_with_term(config, term: TermFn, weight: float, steps: int, seed: in
     model.set_env(env)
     model.learn(int(steps), reset_num_timesteps=False, progress_bar=False)
     return model
+
+
+def _no_term(chi_t, obstacle_distances, config):
+    """A term that adds nothing (the control run of :func:`finetune_control`)."""
+    return np.zeros(np.shape(chi_t), dtype=float)
+
+
+def finetune_control(config, steps: int, seed: int = 0, target: RewardTarget = CA1_TARGET):
+    """The control run of Q4: the same fine-tuning as :func:`finetune_with_term` — same pretrained
+    agent, steps and seed — with no term added (weight 0). A change of the metrics can be credited
+    to the student's term only where it differs from this run's, not from the pretrained agent's
+    (more training alone changes an agent)."""
+    return finetune_with_term(config, _no_term, 0.0, steps, seed=seed, target=target)

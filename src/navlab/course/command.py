@@ -36,6 +36,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     c = sub.add_parser("check", help="check that a built student copy leaks no hidden test or solution")
     c.add_argument("name")
     c.add_argument("--build", default=str(BUILD_DIR))
+    s = sub.add_parser("solutions", help="build the chapter notebooks' worked solutions and leak-check notebooks/")
+    s.add_argument("--out", default=str(BUILD_DIR / "solutions"), help="folder (default course/_build/solutions)")
     args = p.parse_args(argv)
     try:
         if args.command == "build":
@@ -47,6 +49,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(report.summary())
             print(f"graded in {report.seconds:.1f} s; results.json in {Path(args.out).resolve()}")
             return 0
+        if args.command == "solutions":
+            from navlab.course.solutions import build_all
+
+            paths, leaks = build_all(args.out)
+            for path in paths:
+                print(f"wrote {path}")
+            for line in leaks:
+                print(line)
+            return 1 if leaks else 0
         problems = check_student_copy(locate_build(args.name, args.build))
         for line in problems:
             print(line)

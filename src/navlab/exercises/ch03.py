@@ -8,7 +8,14 @@ plausible wrong answers.
   :func:`check_octile_overhead`;
 * Exercise 2 — the price of a wall (Eq. 1, LoS vs NLoS exponent): :func:`lone_bs_scene`,
   :func:`check_nlos_drop`;
-* Exercise 3 — make DQN and A2C disagree: :func:`disagreement`, :func:`check_disagreement`.
+* Exercise 3 — make DQN and A2C disagree: :func:`disagreement`, :func:`check_disagreement`;
+* Exercise 4 — DQN's TD loss with replay and a target network, against SB3's on the same batch:
+  :func:`check_dqn_td_loss` (batch from :func:`navlab.experiments.ch03.dqn_fixed_batch`);
+* Exercise 5 — A2C's advantages and its three losses, against SB3's: :func:`check_a2c_advantages`,
+  :func:`check_a2c_losses` (rollout from :func:`navlab.experiments.ch03.a2c_fixed_rollout`).
+
+Exercise 1 is graded by :func:`check_broken_line`: the diagonal and straight parts as well as the
+overhead, so that the answer is not one call of :func:`octile_length` away.
 """
 
 from __future__ import annotations
@@ -132,3 +139,138 @@ def check_disagreement(placement: tuple[int, float, float] | None, start: int = 
         f"at BS {bs_index} = ({x:g}, {y:g}) they differ by {got:.2f} dB, not at least {margin_db:g} dB more than "
         f"the {ref:.2f} dB of the default city. Hint: put the BS near one path but not the other.")
     return f"correct: {got:.2f} dB apart (default city: {ref:.2f} dB)"
+
+
+def check_broken_line(answer: tuple[float, float, float] | None, start: int = 0) -> str:
+    """Exercise 1: ``answer = (diagonal_m, straight_m, overhead_m)`` for the shortest 8-heading line
+    from Table 5.1's start ``start`` to the goal centre: the length of its diagonal run, of its
+    straight run, and how much longer the whole is than the straight line. Each within
+    :data:`OCTILE_TOLERANCE_M`; raises ``AssertionError`` naming the part that is off."""
+    if answer is None:
+        return NOT_ATTEMPTED
+    try:
+        diag, straight, over = (float(v) for v in answer)
+    except (TypeError, ValueError) as err:
+        raise AssertionError(f"give three numbers (diagonal_m, straight_m, overhead_m), got {answer!r}") from err
+    s = START_POINTS[int(start)]
+    dx, dy = abs(GOAL[0] - s[0]), abs(GOAL[1] - s[1])
+    want = {"diagonal run": math.sqrt(2) * min(dx, dy), "straight run": max(dx, dy) - min(dx, dy),
+            "overhead": octile_overhead(start)}
+    for (part, w), got in zip(want.items(), (diag, straight, over)):
+        assert math.isfinite(got) and abs(got - w) <= OCTILE_TOLERANCE_M, (
+            f"the {part} is not {got:g} m. Hint: the diagonal run covers min(|dx|, |dy|) in both x and y "
+            "(each 45° move of length L advances L/√2 in each), the straight run the rest of the longer side; "
+            "the overhead is (diagonal + straight) − the straight-line distance.")
+    return (f"correct: {want['diagonal run']:.1f} m diagonal + {want['straight run']:.1f} m straight = "
+            f"{want['diagonal run'] + want['straight run']:.1f} m, {want['overhead']:.1f} m more than the straight "
+            f"{math.dist(s, GOAL):.1f} m")
+
+
+# --------------------------------------------------------------------------- exercise 4: DQN's TD loss
+#: Exercises 4 and 5 compare with SB3's float32 numbers to this relative tolerance.
+LOSS_RTOL = 1e-4
+
+
+def _close(got: float, want: float) -> bool:
+    return bool(np.isfinite(got) and abs(got - want) <= LOSS_RTOL * max(abs(want), 1e-6))
+
+
+def _huber(x: np.ndarray) -> np.ndarray:
+    a = np.abs(x)
+    return np.where(a < 1.0, 0.5 * x * x, a - 0.5)
+
+
+def check_dqn_td_loss(student_fn, batch=None) -> str:
+    """Exercise 4: ``student_fn(batch)`` returns DQN's loss on a replay batch (a
+    :class:`navlab.experiments.ch03.DQNBatch`): the mean Huber loss between Q(s, a) of the online
+    net and the TD target ``r + γ (1 − done) max_a' Q_target(s', a')`` of the *target* net. Compared
+    with the loss SB3's ``DQN.train`` computed on the same batch (relative :data:`LOSS_RTOL`); a
+    wrong answer that matches a common mistake is named."""
+    if batch is None:
+        from navlab.experiments.ch03 import dqn_fixed_batch
+
+        batch = dqn_fixed_batch()
+    got = student_fn(batch)
+    if got is None:
+        return NOT_ATTEMPTED
+    got = float(got)
+    want = batch.sb3_loss
+    if _close(got, want):
+        return f"correct: {got:.5f}, SB3's DQN.train computed {want:.5f} on the same batch"
+    idx = np.arange(len(batch.actions))
+    q_sa = batch.q_online[idx, batch.actions]
+    r, g, nd = batch.rewards, batch.gamma, 1.0 - batch.dones
+    mistakes = {
+        "the TD target used the online net, not the target net": _huber(q_sa - (r + g * nd * batch.q_next_online.max(1))).mean(),
+        "squared error instead of SB3's Huber (smooth L1) loss": (0.5 * (q_sa - (r + g * nd * batch.q_next_target.max(1))) ** 2).mean(),
+        "squared error (without the ½) instead of the Huber loss": ((q_sa - (r + g * nd * batch.q_next_target.max(1))) ** 2).mean(),
+        "the target bootstraps after terminal transitions (forgot (1 − done))": _huber(q_sa - (r + g * batch.q_next_target.max(1))).mean(),
+        "max_a Q(s, a) instead of Q(s, a) for the action taken": _huber(batch.q_online.max(1) - (r + g * nd * batch.q_next_target.max(1))).mean(),
+    }
+    named = [why for why, v in mistakes.items() if _close(got, float(v))]
+    raise AssertionError(f"your loss {got:.5f} differs from SB3's {want:.5f}" + (f": looks like {named[0]}" if named else ""))
+
+
+# --------------------------------------------------------------------------- exercise 5: A2C
+def _advantage_cases(seed: int):
+    """Random rollouts (T × n_envs) with episode starts and final dones, λ = 1 (A2C's n-step returns)."""
+    rng = np.random.default_rng(seed)
+    for T, n in ((5, 8), (16, 3), (7, 1)):
+        starts = (rng.random((T, n)) < 0.25).astype(np.float32)
+        starts[0] = 1.0
+        yield (rng.normal(size=(T, n)).astype(np.float32), rng.normal(size=(T, n)).astype(np.float32), starts,
+               rng.normal(size=n).astype(np.float32), (rng.random(n) < 0.5).astype(np.float32),
+               float(rng.uniform(0.8, 0.99)))
+
+
+def check_a2c_advantages(student_fn, batch=None, seed: int = 0) -> str:
+    """Exercise 5a: ``student_fn(rewards, values, episode_starts, last_values, last_dones, gamma)``
+    returns A2C's advantages (T, n_envs): the n-step return bootstrapped from V after the rollout
+    (or cut where an episode ends) minus V(s_t). Compared with SB3's ``RolloutBuffer`` (λ = 1, as the
+    chapter's A2C) on the rollout ``batch`` of the chapter's A2C and on random rollouts."""
+    from navlab.experiments.ch04 import sb3_gae
+
+    cases = list(_advantage_cases(seed))
+    if batch is not None:
+        cases.insert(0, (batch.rewards, batch.values, batch.episode_starts, batch.last_values, batch.last_dones, batch.gamma))
+    for i, (r, v, st, lv, ld, g) in enumerate(cases):
+        got = student_fn(r.copy(), v.copy(), st.copy(), lv.copy(), ld.copy(), g)
+        if got is None:
+            return NOT_ATTEMPTED
+        want, _ = sb3_gae(r, v, st, lv, ld, g, 1.0)
+        got = np.asarray(got, dtype=float)
+        assert got.shape == want.shape, f"case {i}: expected shape {want.shape}, got {got.shape}"
+        bad = np.argwhere(~np.isclose(got, want, rtol=1e-4, atol=1e-5))
+        if len(bad):
+            t, e = bad[0]
+            raise AssertionError(
+                f"case {i} (T={r.shape[0]}, {r.shape[1]} envs, γ={g:.3f}): step {t}, env {e}: expected {want[t, e]:.4f}, "
+                f"got {got[t, e]:.4f} ({len(bad)} entries differ). Hints: go backwards from the last step; the return "
+                "after the last step is V(last) unless that step ended its episode; episode_starts[t + 1] = 1 means "
+                "step t ended one (nothing from t + 1 on belongs to it); the advantage is the return minus V(s_t).")
+    return f"correct on {len(cases)} rollouts (SB3's RolloutBuffer, λ = 1)"
+
+
+def check_a2c_losses(student_fn, batch=None) -> str:
+    """Exercise 5b: ``student_fn(advantages, returns, values, log_prob, entropy)`` returns
+    ``(policy_loss, value_loss, entropy_loss)`` of A2C: −mean(A·log π(a|s)), mean((R − V)²) and
+    −mean(entropy). Compared with what SB3's ``A2C.train`` logged on the same rollout."""
+    if batch is None:
+        from navlab.experiments.ch03 import a2c_fixed_rollout
+
+        batch = a2c_fixed_rollout()
+    got = student_fn(batch.advantages.copy(), batch.returns.copy(), batch.values.copy(), batch.log_prob.copy(),
+                     batch.entropy.copy())
+    if got is None:
+        return NOT_ATTEMPTED
+    try:
+        pl, vl, el = (float(x) for x in got)
+    except (TypeError, ValueError) as err:
+        raise AssertionError(f"return three numbers (policy_loss, value_loss, entropy_loss), got {got!r}") from err
+    w = batch.sb3_losses
+    for name, value, hint in (("policy_loss", pl, "minimise −A·log π: a positive advantage should raise log π"),
+                              ("value_loss", vl, "the critic regresses V(s_t) on the return: squared error, mean"),
+                              ("entropy_loss", el, "SB3 minimises −entropy (a bonus for exploring)")):
+        assert _close(value, w[name]), f"{name}: yours {value:.5f}, SB3's {w[name]:.5f}. Hint: {hint}."
+    return ("correct: policy {policy_loss:.4f}, value {value_loss:.4f}, entropy {entropy_loss:.4f} "
+            "(SB3's A2C.train on the same rollout)").format(**w)

@@ -7,7 +7,11 @@ plausible wrong answers.
 * Exercise 1 — reward arithmetic (Eqs. 10-11): :func:`balancing_gamma_oa`, :func:`check_penalty_balance`;
 * Exercise 2 — choosing weights from the measured CA1 table: :func:`check_ca1_choice`;
 * Exercise 3 — predict, then test a speed-clearance point: :func:`prediction_error` (rejects a
-  prediction no WAM-V could produce, e.g. the two numbers swapped, and reports the errors).
+  prediction no WAM-V could produce, e.g. the two numbers swapped, and reports the errors) and
+  :func:`check_prediction_band` (grades it: within the measured spread, with a floor);
+* Exercise 4 — GAE (Eq. of Schulman et al. 2016, as SB3's ``RolloutBuffer``): :func:`check_gae`;
+* Exercise 5 — PPO's clipped surrogate against SB3's on a fixed batch: :func:`check_clipped_surrogate`
+  (batch from :func:`navlab.experiments.ch04.ppo_fixed_batch`).
 """
 
 from __future__ import annotations
@@ -51,16 +55,26 @@ def check_penalty_balance(gamma_oa_answer: float | None, distance: float = 20.0,
 
 # --------------------------------------------------------------------------- exercise 2
 def check_ca1_choice(name: str | None, summary: pd.DataFrame, threshold: float = 90.0) -> str:
-    """Exercise 2: a Table 1 agent whose measured CA1 success (``summary`` from
-    :func:`navlab.experiments.ch04.summarise`, ``target_reached`` in percent, averaged over its
-    seeds) is at least ``threshold`` percent."""
+    """Exercise 2: a Table 1 agent whose measured CA1 success rate is at least ``threshold`` percent
+    *with its Wilson 95 % interval* (:func:`navlab.claims.rate_at_least`), so that a rate that is
+    high by luck over a handful of episodes does not pass. ``summary`` is
+    :func:`navlab.experiments.ch04.summarise` (``target_reached`` in percent and ``episodes`` per
+    seed); the successes are pooled over the agent's seeds."""
+    from navlab.claims import fmt_rate, rate_at_least
+
     if name is None:
         return "not answered yet: set MY_CA1_CHOICE to a name like 'C_1_2'"
     rows = summary[summary["name"] == name]
-    assert len(rows), f"{name!r} is not in the evaluated table; pick one of {list(summary['name'])}"
-    rate = float(rows["target_reached"].mean())
-    assert rate >= threshold, f"{name} reached the target in {rate:.1f} % of our episodes (< {threshold:g} %)"
-    return f"correct: {name} reached the target in {rate:.1f} % of our CA1 episodes"
+    assert len(rows), f"{name!r} is not in the evaluated table; pick one of {list(summary['name'].unique())}"
+    if "episodes" not in rows:
+        raise ValueError("summary needs an 'episodes' column (navlab.experiments.ch04.summarise has one)")
+    n = int(rows["episodes"].sum())
+    k = int(round(float((rows["target_reached"] / 100.0 * rows["episodes"]).sum())))
+    d = rate_at_least(k, n, threshold / 100.0, name=f"{name}'s CA1 success")
+    assert d.holds == "yes", (
+        f"{name} reached the target in {fmt_rate(k, n)} of our episodes: the interval does not lie above "
+        f"{threshold:g} % ({d.evidence})")
+    return f"correct: {name} reached the target in {fmt_rate(k, n)} of our CA1 episodes, above {threshold:g} %"
 
 
 # --------------------------------------------------------------------------- exercise 3
@@ -99,3 +113,89 @@ def prediction_error(predicted: tuple[float, float] | None, measured: tuple[floa
         "the order is (min_distance_m, mean_velocity_mps)")
     return (f"predicted ({pd_:.1f} m, {pv:.2f} m/s), measured ({md:.1f} m, {mv:.2f} m/s): "
             f"errors {abs(pd_ - md):.1f} m and {abs(pv - mv):.2f} m/s")
+
+
+#: Exercise 3's band: a prediction passes within one standard deviation (over the successful
+#: evaluation episodes) of the measured mean, and never closer than these floors demand.
+BAND_FLOOR_M = 2.0
+BAND_FLOOR_MPS = 0.1
+
+
+def check_prediction_band(predicted: tuple[float, float] | None, episodes: pd.DataFrame,
+                          scenario: str = "CA1") -> str:
+    """Exercise 3, graded: ``predicted = (min_distance_m, mean_velocity_mps)`` must lie within the
+    band of the measured successful episodes of ``episodes`` (from
+    :func:`navlab.experiments.ch04.evaluate`): |error| ≤ max(std over episodes, floor) for each
+    (floors :data:`BAND_FLOOR_M`, :data:`BAND_FLOOR_MPS`). Impossible predictions are rejected first
+    (:func:`prediction_error`). ``ValueError`` if fewer than 2 episodes reached the target (no spread)."""
+    if predicted is None:
+        return "not answered yet: set MY_PREDICTION = (min_distance_m, mean_velocity_mps)"
+    ok = episodes[episodes["outcome"] == "target_reached"]
+    if len(ok) < 2:
+        raise ValueError(f"only {len(ok)} of {len(episodes)} episodes reached the target: no spread to grade against; "
+                         "train longer (budget quick) and evaluate again")
+    md, mv = float(ok["min_distance"].mean()), float(ok["mean_velocity"].mean())
+    report = prediction_error(predicted, (md, mv), scenario)
+    pd_, pv = (float(x) for x in predicted)
+    bd = max(float(ok["min_distance"].std()), BAND_FLOOR_M)
+    bv = max(float(ok["mean_velocity"].std()), BAND_FLOOR_MPS)
+    assert abs(pd_ - md) <= bd and abs(pv - mv) <= bv, (
+        f"{report}; the band is ±{bd:.1f} m and ±{bv:.2f} m/s (one std over {len(ok)} successful episodes). "
+        "Where does γ_OA = 0.3 fall between the grid's γ_OA = 0.1 and 1 agents on the scatter plot?")
+    return f"within the band (±{bd:.1f} m, ±{bv:.2f} m/s): {report}"
+
+
+# --------------------------------------------------------------------------- exercise 4: GAE
+def _gae_cases(seed: int):
+    rng = np.random.default_rng(seed)
+    for T, n, lam in ((6, 4, 0.95), (20, 2, 0.9), (8, 3, 0.0), (5, 1, 1.0)):
+        starts = (rng.random((T, n)) < 0.25).astype(np.float32)
+        starts[0] = 1.0
+        yield (rng.normal(size=(T, n)).astype(np.float32), rng.normal(size=(T, n)).astype(np.float32), starts,
+               rng.normal(size=n).astype(np.float32), (rng.random(n) < 0.5).astype(np.float32),
+               float(rng.uniform(0.8, 0.99)), lam)
+
+
+def check_gae(student_fn, seed: int = 0) -> str:
+    """Exercise 4: ``student_fn(rewards, values, episode_starts, last_values, last_dones, gamma, lam)``
+    returns GAE advantages (T, n_envs): δ_t = r_t + γ V(s_{t+1}) (1 − done_t) − V(s_t),
+    A_t = δ_t + γλ (1 − done_t) A_{t+1}. Compared with SB3's ``RolloutBuffer.compute_returns_and_advantage``
+    on fixed random rollouts (episode ends inside, λ ∈ {0.95, 0.9, 0, 1})."""
+    from navlab.experiments.ch04 import sb3_gae
+
+    cases = list(_gae_cases(seed))
+    for i, (r, v, st, lv, ld, g, lam) in enumerate(cases):
+        got = student_fn(r.copy(), v.copy(), st.copy(), lv.copy(), ld.copy(), g, lam)
+        if got is None:
+            return "not answered yet: fill in gae() above"
+        want, _ = sb3_gae(r, v, st, lv, ld, g, lam)
+        got = np.asarray(got, dtype=float)
+        assert got.shape == want.shape, f"case {i}: expected shape {want.shape}, got {got.shape}"
+        bad = np.argwhere(~np.isclose(got, want, rtol=1e-4, atol=1e-5))
+        if len(bad):
+            t, e = bad[0]
+            raise AssertionError(
+                f"case {i} (λ={lam}, γ={g:.3f}): step {t}, env {e}: expected {want[t, e]:.4f}, got {got[t, e]:.4f} "
+                f"({len(bad)} entries differ). Hints: run backwards; done_t is episode_starts[t + 1] (last_dones "
+                "for the last step); both the bootstrap γV(s_{t+1}) and the carried γλA_{t+1} stop at an episode end.")
+    return f"correct on {len(cases)} rollouts (SB3's RolloutBuffer)"
+
+
+# --------------------------------------------------------------------------- exercise 5: the clipped surrogate
+def check_clipped_surrogate(student_fn, batch=None) -> str:
+    """Exercise 5: ``student_fn(advantages, log_prob_new, log_prob_old, clip_range)`` returns PPO's
+    policy loss −mean(min(ρ A, clip(ρ, 1 − ε, 1 + ε) A)) with ρ = π_new/π_old = exp(log π_new − log π_old).
+    Compared with what SB3's ``PPO.train`` logged on the same batch (relative 1e-4)."""
+    if batch is None:
+        from navlab.experiments.ch04 import ppo_fixed_batch
+
+        batch = ppo_fixed_batch()
+    got = student_fn(batch.advantages.copy(), batch.log_prob_new.copy(), batch.log_prob_old.copy(), batch.clip_range)
+    if got is None:
+        return "not answered yet: fill in clipped_surrogate() above"
+    got, want = float(got), batch.sb3_policy_loss
+    assert np.isfinite(got) and abs(got - want) <= 1e-4 * max(abs(want), 1e-6), (
+        f"yours {got:.5f}, SB3's {want:.5f}. Hints: ρ is a ratio of probabilities, so exp of the log difference; "
+        "take the smaller (pessimistic) of the two terms, then the mean, and minimise its negative.")
+    return (f"correct: {got:.5f} = SB3's PPO.train on the same batch ({100 * batch.sb3_clip_fraction:.0f} % of the "
+            f"ratios were clipped at ε = {batch.clip_range:g})")

@@ -259,7 +259,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
                           if set(PAPER_TABLES) <= set(maps) else {})
     out.extra.update(results=results, envs=envs)
     if figures:
-        from navlab.plotting.gridworld import plot_grid, plot_learning_curves
+        from navlab.plotting.ch01 import plot_grid, plot_learning_curves
 
         for m in maps:
             hist = {a: [results[(m, a, s)].history for s in seeds] for a in ALGORITHMS}
@@ -276,7 +276,7 @@ def plot_q_tables(env: GridWorld, results: dict[str, TabularResult]):
     """Q-table heat maps with greedy arrows, one panel per algorithm (cf. Figs. 27 and 30)."""
     import matplotlib.pyplot as plt
 
-    from navlab.plotting.gridworld import plot_grid
+    from navlab.plotting.ch01 import plot_grid
 
     fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.6 if env.n_rows > 10 else 2.6))
     for ax, (algo, res) in zip(np.atleast_1d(axes), results.items()):
@@ -293,3 +293,99 @@ EXPERIMENT = Experiment(
     key_figures=("paths_cliff_world", "learning_curves_cliff_world", "paths_environment_1"),
     default_seeds=lambda budget: list(SEEDS(budget)),
 )
+
+
+# --------------------------------------------------------------------------- the Bellman equations on the map's model
+# (chapter 01, section 1b, Exercise 1b and the ε panel: exact values, no training)
+@dataclass(frozen=True)
+class TabularModel:
+    """The deterministic transition model of a :class:`GridWorld`, one entry per (state, action).
+
+    Attributes:
+        next_state: ``(n_states, 4)`` int, the state reached (the start after a cliff).
+        reward: ``(n_states, 4)`` float, the reward of that move (the paper's rules).
+        terminal: ``(n_states, 4)`` bool, whether the move ends the episode (goal or obstacle).
+    """
+
+    next_state: np.ndarray
+    reward: np.ndarray
+    terminal: np.ndarray
+
+
+def tabular_model(env: GridWorld) -> TabularModel:
+    """Read ``env.move`` for every cell and action into arrays (the model the Bellman equations use)."""
+    n = env.n_states
+    nxt = np.zeros((n, 4), dtype=int)
+    rew = np.zeros((n, 4))
+    term = np.zeros((n, 4), dtype=bool)
+    for s in range(n):
+        for a in range(4):
+            cell, r, t, _ = env.move(env.cell_of(s), a)
+            nxt[s, a], rew[s, a], term[s, a] = env.state_of(cell), r, t
+    return TabularModel(nxt, rew, term)
+
+
+def _bellman_backup(q: np.ndarray, model: TabularModel, gamma: float, policy: np.ndarray | None = None) -> np.ndarray:
+    """One sweep of a Bellman equation over every (s, a) (the reference for Exercise 1b).
+
+    ``policy`` ``(n_states, 4)``: q_π, ``r + γ Σ_a' π(a'|s') q(s', a')``; ``None``: q_*,
+    ``r + γ max_a' q(s', a')``. After a terminal move the value is ``r`` (nothing follows)."""
+    q_next = q[model.next_state]  # (n, 4, 4): q(s', ·) for each (s, a)
+    if policy is None:
+        follow = q_next.max(axis=-1)
+    else:
+        follow = (policy[model.next_state] * q_next).sum(axis=-1)
+    return model.reward + gamma * np.where(model.terminal, 0.0, follow)
+
+
+def epsilon_greedy_policy(q: np.ndarray, epsilon: float) -> np.ndarray:
+    """``(n_states, 4)`` probabilities of the ε-greedy policy of ``q`` (ties share 1 − ε)."""
+    from navlab.agents.tabular import epsilon_greedy_probabilities
+
+    return np.stack([epsilon_greedy_probabilities(row, epsilon) for row in q])
+
+
+def solve_q(env: GridWorld, gamma: float = 1.0, epsilon: float | None = None, tol: float = 1e-8,
+            max_sweeps: int = 200_000) -> np.ndarray:
+    """Exact action values on ``env`` by repeating Bellman sweeps until they stop changing.
+
+    ``epsilon=None``: q_*, the fixed point of the optimality equation — what Q-learning's target
+    (Eq. 6) estimates whatever ε it explores with. A number: the fixed point of
+    ``q = r + γ Σ π_ε(a'|s') q(s', a')`` with π_ε ε-greedy in ``q`` itself — the best ε-greedy
+    policy's values, which is what SARSA's target (Eq. 8) estimates when it keeps exploring with
+    that ε. Returns an ``(n_states, 4)`` array. Raises ``RuntimeError`` if ``max_sweeps`` pass first.
+    """
+    model = tabular_model(env)
+    q = np.zeros((env.n_states, 4))
+    for _ in range(int(max_sweeps)):
+        policy = None if epsilon is None else _eps_policy_fast(q, float(epsilon))
+        new = _bellman_backup(q, model, gamma, policy)
+        if np.max(np.abs(new - q)) < tol:
+            return new
+        q = new
+    raise RuntimeError(f"the Bellman sweeps did not settle within {max_sweeps} sweeps (gamma={gamma}, epsilon={epsilon})")
+
+
+def _eps_policy_fast(q: np.ndarray, epsilon: float) -> np.ndarray:
+    """Vectorised :func:`epsilon_greedy_policy` (same probabilities; ties share 1 − ε)."""
+    best = q == q.max(axis=1, keepdims=True)
+    return epsilon / q.shape[1] + (1.0 - epsilon) * best / best.sum(axis=1, keepdims=True)
+
+
+def values_beside_cliff(env: GridWorld, epsilon: float, gamma: float = 1.0) -> pd.DataFrame:
+    """State values ``max_a q(s, a)`` of the cells in the rows above the cliff, for what Q-learning
+    learns (q_*) and what SARSA learns with a constant ``epsilon`` (the best ε-greedy policy's q),
+    with each one's greedy path. Columns: ``row, col, q_learning, sarsa``; ``attrs['paths']``."""
+    from navlab.agents.tabular import greedy_path
+
+    q_star, q_eps = solve_q(env, gamma), solve_q(env, gamma, epsilon)
+    rows = []
+    cliff_row = max(r for r in range(env.n_rows) if "C" in env.rows[r])
+    for r in range(cliff_row):
+        for c in range(env.n_cols):
+            s = env.state_of((r, c))
+            rows.append({"row": r, "col": c, "q_learning": float(q_star[s].max()), "sarsa": float(q_eps[s].max())})
+    out = pd.DataFrame(rows)
+    out.attrs["paths"] = {"q_learning": greedy_path(q_star, env), "sarsa": greedy_path(q_eps, env)}
+    out.attrs["epsilon"] = float(epsilon)
+    return out

@@ -71,6 +71,9 @@ class DQNConfig:
     exploration_fraction: float = 0.3
     exploration_final_eps: float = 0.05
     log_every: PerBudget[int] = PerBudget(smoke=100, quick=1_000, full=2_000)
+    # full: 50 000 frames of 180 × 320 would take 5.8 GB with separate next-observations; SB3's
+    # memory-optimised buffer halves that (it then treats the 300-step truncation as an episode end)
+    optimize_memory: PerBudget[bool] = PerBudget(smoke=False, quick=False, full=True)
     image: PerBudget[tuple[int, int]] = PerBudget(smoke=(36, 64), quick=(36, 64), full=(180, 320))  # (H, W)
 
 
@@ -134,7 +137,8 @@ def build_model(env: Any, budget: str, seed: int, learning_rate: float | None = 
         batch_size=c.batch_size, gamma=c.gamma, train_freq=c.train_freq,
         target_update_interval=c.target_update_interval(budget),
         exploration_fraction=c.exploration_fraction, exploration_final_eps=c.exploration_final_eps,
-        optimize_memory_usage=False,
+        optimize_memory_usage=c.optimize_memory(budget),
+        replay_buffer_kwargs=dict(handle_timeout_termination=False) if c.optimize_memory(budget) else None,
         policy_kwargs=dict(features_extractor_class=SmallDepthCNN, features_extractor_kwargs=dict(features_dim=64)),
         seed=seed, device="cpu", verbose=0,
     )
@@ -302,14 +306,16 @@ def fly(policy: Policy, env: AeroForestEnv, start: int | None = None, options: d
 
 def evaluate(policy: Policy, env: AeroForestEnv, starts: Sequence[int], progress: bool = False,
              desc: str = "flights") -> pd.DataFrame:
-    """One row per start: distance (m), steps, collided, hit, return."""
+    """One row per start: distance flown (m), steps, collided, hit, return, and ``reach_m``, the
+    largest distance from the start (a policy that circles in a clearing flies far but reaches little)."""
     from tqdm.auto import tqdm
 
     rows = []
     for s in tqdm(list(starts), desc=desc, disable=not progress, leave=False):
         f = fly(policy, env, s)
+        reach = float(np.max(np.hypot(f.trajectory[:, 0] - f.trajectory[0, 0], f.trajectory[:, 1] - f.trajectory[0, 1])))
         rows.append({"start": s, "distance_m": f.distance, "steps": f.steps, "collided": f.collided,
-                     "collision_free": not f.collided, "hit": f.hit, "return": f.ret})
+                     "collision_free": not f.collided, "hit": f.hit, "return": f.ret, "reach_m": reach})
     return pd.DataFrame(rows)
 
 
@@ -529,6 +535,7 @@ def summary_frame(ev: pd.DataFrame) -> pd.DataFrame:
         k, n = int(g["collision_free"].sum()), len(g)
         lo, hi = C.wilson_interval(k, n)
         rows.append({"policy": pol, "mean_distance_m": per_seed.mean(), "std_over_seeds": per_seed.std(ddof=0),
+                     "mean_reach_m": g["reach_m"].mean(),
                      "collision_free": k, "flights": n, "collision_free_rate": k / n, "wilson_lo": lo, "wilson_hi": hi})
     return pd.DataFrame(rows)
 
@@ -562,7 +569,8 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
             d))
     # max Q rises (Fig. 34)
     if hist.empty:
-        dq = C.undetermined("no training history recorded")
+        dq = C.undetermined("rule: max Q over the last fifth of training above the first fifth beyond the "
+                            "spread over seeds; no training history recorded")
         ours = "no history"
     else:
         t_max = hist["timestep"].max()
@@ -576,8 +584,9 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
                         ours, dq))
     # the loss diverges past 150 000 iterations (Fig. 33)
     if hist.empty or hist["timestep"].max() < 190_000:
-        dl = C.undetermined(f"needs training past 150 000 steps (the full budget trains 200 000); this run "
-                            f"({budget}) trained {0 if hist.empty else int(hist['timestep'].max())}")
+        dl = C.undetermined("rule: mean loss over 150k–200k steps above 100k–150k beyond the spread over "
+                            "seeds; needs training past 150 000 steps (the full budget trains 200 000), this "
+                            f"run ({budget}) trained {0 if hist.empty else int(hist['timestep'].max())}")
         ours = "not trained that far"
     else:
         before = _window_means(hist, "loss", 100_000, 150_000)
@@ -592,9 +601,11 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
         k, n = int(s["success"].sum()), len(s)
         st = scenes[(scenes["scene"] == scene) & (scenes["policy"] == "straight")]
         ks, ns = int(st["success"].sum()), len(st)
+        kc = int((~s["collided"].astype(bool)).sum())
         rows.append(C.claim(
-            f"the DQN {text}", "one flight shown, successful",
-            f"DQN {C.fmt_rate(k, n)} of scripted flights (offsets × seeds); straight {C.fmt_rate(ks, ns)}",
+            f"the DQN {text}", "one flight shown: the drone passes the obstacle and flies on",
+            f"past the trees without a collision: DQN {C.fmt_rate(k, n)} of scripted flights (offsets × seeds), "
+            f"straight {C.fmt_rate(ks, ns)}; DQN flights without a collision (passed or not): {C.fmt_rate(kc, n)}",
             C.rate_at_least(k, n, 0.5, name="DQN scene success")))
     # Table 1
     paper = paper_table(STUDY, "table1")
@@ -608,7 +619,8 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
             f"the filtered HC-SR04 error stays below 1.5 % (previous value = previous {ref})",
             f"Table 1: errors {paper['error_pct'].min():.2f}–{paper['error_pct'].max():.2f} % at 35–450 cm "
             "(450 cm is beyond the 400 cm spec)",
-            f"mean error per distance {worst.min():.2f}–{worst.max():.2f} % (worst at {int(worst.idxmax())} cm)",
+            f"mean error per distance {worst.min():.2f}–{worst.max():.2f} % (worst at {int(worst.idxmax())} cm); "
+            f"within the 400 cm spec at most {worst[worst.index <= 400].max():.2f} %",
             de))
     ut = us[us["reference"] == "output"]
     per_t = {f"{d} cm": C.below(ut[ut["dist_real_cm"] == d]["cost_time_s"].tolist(), 0.2,

@@ -688,3 +688,139 @@ EXPERIMENT = Experiment(
     key_figures=("CA1_speed_clearance", "CA1_boxplots", "CA2_ttc_pet"),
     agent_quality=agent_success,
 )
+
+
+# --------------------------------------------------------------------------- PPO on a fixed batch
+# (notebook section 2b, Exercises 4 and 5: the student's GAE and clipped surrogate against SB3's own)
+@dataclass
+class PPOBatch:
+    """One rollout of the chapter's PPO on CA1 and SB3's numbers on it.
+
+    ``advantages`` (N,) GAE advantages SB3 computed (γ = ``gamma``, λ = ``gae_lambda``);
+    ``log_prob_old`` (N,) log π_old(a|s) recorded while collecting; ``log_prob_new`` (N,) the same
+    actions under the policy after a (seeded) change of its weights, as after some epochs of
+    updates; ``clip_range`` ε; ``sb3_policy_loss`` and ``sb3_clip_fraction``: what SB3's
+    ``PPO.train`` logged (``train/policy_gradient_loss``, ``train/clip_fraction``) for this batch in
+    one minibatch, without advantage normalisation."""
+
+    advantages: np.ndarray
+    log_prob_old: np.ndarray
+    log_prob_new: np.ndarray
+    clip_range: float
+    gamma: float
+    gae_lambda: float
+    sb3_policy_loss: float
+    sb3_clip_fraction: float
+
+
+def ppo_fixed_batch(seed: int = 0, n_steps: int = 256, perturbation: float = 0.1) -> PPOBatch:
+    """Collect ``n_steps`` steps of the chapter's PPO (CONFIG.ppo, one minibatch, one epoch, no
+    advantage normalisation) in CA1 with agent C_1_1's weights, change the policy's action head by
+    seeded noise of scale ``perturbation`` (so that π_new ≠ π_old and some ratios leave [1 − ε, 1 + ε]),
+    and let SB3's ``PPO.train`` compute its clipped surrogate on that batch."""
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    c = CONFIG.ppo
+    env = USVEnv(env_params("CA1", "C_1_1"))
+    model = PPO("MlpPolicy", env, learning_rate=c.learning_rate, n_steps=n_steps, batch_size=n_steps, n_epochs=1,
+                gamma=c.gamma, gae_lambda=c.gae_lambda, clip_range=c.clip_range, ent_coef=c.ent_coef,
+                normalize_advantage=False,
+                policy_kwargs={"net_arch": list(c.net_arch), "activation_fn": torch.nn.Tanh},
+                seed=seed, device="cpu", verbose=0)
+    buf = model.rollout_buffer
+    _, callback = model._setup_learn(n_steps, callback=None)
+    callback.on_training_start(locals(), globals())
+    model.collect_rollouts(model.env, callback, buf, n_rollout_steps=n_steps)
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.policy.action_net.parameters():
+            p.add_(perturbation * torch.randn(p.shape, generator=gen))
+        obs = torch.as_tensor(buf.observations.reshape(n_steps, -1))
+        acts = torch.as_tensor(buf.actions.reshape(n_steps, -1))
+        _, log_prob_new, _ = model.policy.evaluate_actions(obs, acts)
+    batch = PPOBatch(buf.advantages.reshape(-1).copy(), buf.log_probs.reshape(-1).copy(),
+                     log_prob_new.numpy().reshape(-1), float(model.clip_range(1.0)), float(model.gamma),
+                     float(model.gae_lambda), float("nan"), float("nan"))
+    model.train()
+    batch.sb3_policy_loss = float(model.logger.name_to_value["train/policy_gradient_loss"])
+    batch.sb3_clip_fraction = float(model.logger.name_to_value["train/clip_fraction"])
+    return batch
+
+
+def sb3_gae(rewards: np.ndarray, values: np.ndarray, episode_starts: np.ndarray, last_values: np.ndarray,
+            last_dones: np.ndarray, gamma: float, gae_lambda: float) -> tuple[np.ndarray, np.ndarray]:
+    """SB3's own ``RolloutBuffer.compute_returns_and_advantage`` on given arrays ((T, n_envs) each,
+    ``last_values``/``last_dones`` (n_envs,)): returns ``(advantages, returns)`` (the reference the
+    GAE exercise is checked against)."""
+    import torch
+    from gymnasium import spaces
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    T, n_envs = np.shape(rewards)
+    buf = RolloutBuffer(T, spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (1,)), device="cpu",
+                        gamma=gamma, gae_lambda=gae_lambda, n_envs=n_envs)
+    buf.rewards[:] = rewards
+    buf.values[:] = values
+    buf.episode_starts[:] = episode_starts
+    buf.pos, buf.full = T, True
+    buf.compute_returns_and_advantage(torch.as_tensor(np.asarray(last_values, dtype=np.float32)),
+                                      np.asarray(last_dones, dtype=np.float32))
+    return buf.advantages.copy(), buf.returns.copy()
+
+
+# --------------------------------------------------------------------------- reward panel: returns of scripted paths
+#: Lateral offsets (m) of the scripted paths of :func:`scripted_returns` at the midpoint (0: straight).
+SCRIPTED_OFFSETS = (0.0, 15.0, 30.0, 50.0)
+
+
+def scripted_returns(gamma_oa: float, gamma_tc: float, delta: float = 5.0, beta: float = 25.0,
+                     scenario: str = "CA1", layout_seed: int = 3, speed: float = 1.5,
+                     collision_distance: float = 3.0) -> pd.DataFrame:
+    """The per-episode return (Eqs. 9–12) of a few scripted paths from start to target under the
+    given weights, on the layout :func:`reward_field` draws (obstacles frozen at their start).
+
+    Paths: the straight line and detours through a point offset sideways from the midpoint by
+    :data:`SCRIPTED_OFFSETS` m (to the side with more room), flown at ``speed`` m/s, one reward per
+    1 s step. A path that passes within ``collision_distance`` m of an obstacle ends there with the
+    collision penalty −γ_TF; otherwise it ends at the target with +γ_TE. Columns: ``path, steps,
+    min_distance_m, sum_R_TC, sum_R_OA, terminal, return, outcome``. A scripted path is not a policy:
+    the read-out shows which routes the weights pay for, not what PPO would learn."""
+    cfg = RewardConfig(gamma_oa=gamma_oa, gamma_tc=gamma_tc, delta=delta, beta=beta)
+    if speed <= 0:
+        raise ValueError(f"speed must be > 0 m/s, got {speed}")
+    sc = scenario_config(scenario)
+    lay = sample_layout(sc, np.random.default_rng(layout_seed))
+    obstacles = np.vstack([lay.buoys, lay.vessel_pos]).reshape(-1, 2)
+    start, target = np.asarray(lay.start, float), np.asarray(lay.target, float)
+    axis = (target - start) / np.linalg.norm(target - start)
+    normal = np.array([-axis[1], axis[0]])
+    mid = (start + target) / 2
+    side = 1.0
+    if len(obstacles):  # detour on the side with fewer obstacles near the middle
+        side = -1.0 if np.sum((obstacles - mid) @ normal > 0) > np.sum((obstacles - mid) @ normal < 0) else 1.0
+    rows = []
+    for off in SCRIPTED_OFFSETS:
+        wps = np.array([start, mid + side * off * normal, target]) if off else np.array([start, target])
+        seg = np.diff(wps, axis=0)
+        cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+        s = np.arange(speed, cum[-1] + speed, speed).clip(max=cum[-1])
+        pts = np.column_stack([np.interp(s, cum, wps[:, 0]), np.interp(s, cum, wps[:, 1])])
+        prev = np.vstack([start, pts[:-1]])
+        vel = pts - prev
+        course = np.arctan2(vel[:, 1], vel[:, 0])
+        bearing = np.arctan2(target[1] - prev[:, 1], target[0] - prev[:, 0])
+        d = (np.hypot(pts[:, None, 0] - obstacles[:, 0], pts[:, None, 1] - obstacles[:, 1])
+             if len(obstacles) else np.full((len(pts), 1), np.inf))
+        dmin = d.min(axis=1)
+        hit = np.flatnonzero(dmin < collision_distance)
+        n = int(hit[0]) + 1 if len(hit) else len(pts)
+        outcome = "collision" if len(hit) else "target_reached"
+        terms = reward_terms(course[:n] - bearing[:n], d[:n], cfg)
+        terminal = reward_terms(0.0, [np.inf], cfg, outcome=outcome).terminal
+        r_tc, r_oa = float(np.sum(terms.target_course)), float(np.sum(terms.obstacle_avoidance))
+        rows.append({"path": "straight" if not off else f"detour {off:g} m", "steps": n,
+                     "min_distance_m": float(dmin[:n].min()), "sum_R_TC": r_tc, "sum_R_OA": r_oa,
+                     "terminal": float(terminal), "return": r_tc + r_oa + float(terminal), "outcome": outcome})
+    return pd.DataFrame(rows)

@@ -73,14 +73,15 @@ class Ch05Config:
     noise_seeds: PerBudget = PerBudget(smoke=2, quick=5, full=10)
     gains: PerBudget = PerBudget(smoke=(0.5, 0.75, 1.5, 3.0), quick=tuple(np.round(np.geomspace(0.25, 8.0, 11), 3)),
                                  full=tuple(np.round(np.geomspace(0.25, 8.0, 16), 3)))
-    clf_scale: PerBudget = PerBudget(smoke=0.015, quick=0.03, full=1.0)
+    clf_scale: PerBudget = PerBudget(smoke=0.015, quick=0.05, full=1.0)
     clf_tests: PerBudget = PerBudget(smoke=2, quick=2, full=6)
-    clf_epochs: PerBudget = PerBudget(smoke=2, quick=6, full=60)
+    clf_epochs: PerBudget = PerBudget(smoke=2, quick=8, full=60)
     clf_patience: PerBudget = PerBudget(smoke=1, quick=3, full=5)
     c_grid: PerBudget = PerBudget(smoke=(0.01, 1.0), quick=(1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0), full=None)
-    cnns: PerBudget = PerBudget(smoke=("CNN5", "CNN6"), quick=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"),
+    # quick keeps the CNNs the claims need (CNN1 vs CNN3: filter size; CNN5: the trade-off; CNN6: fewest maps)
+    cnns: PerBudget = PerBudget(smoke=("CNN5", "CNN6"), quick=("CNN1", "CNN3", "CNN5", "CNN6"),
                                 full=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"))
-    grouped_models: PerBudget = PerBudget(smoke=("CNN5", "L2R-LR"), quick=("CNN5", "L2R-LR", "L-SVM"), full=None)
+    grouped_models: PerBudget = PerBudget(smoke=("CNN5", "L2R-LR"), quick=("CNN5", "L2R-LR"), full=None)
     difficulty: str = "medium"
 
 
@@ -110,13 +111,18 @@ def train_agent(seed: int, budget: str | None = None, progress: bool = False) ->
     budget = resolve_budget(budget)
     state = T.train_seed(seed, budget, progress=progress)
     model = T.load_best(seed, budget)
-    sel = state.get("milestones", {}).get(budget, state["best"])
+    sel = T.selection(state, budget)
     val = T.validation_score(model, params())
+    if abs(val["score"] - sel["score"]) > 1e-3:
+        raise RuntimeError(f"seed {seed}: the loaded checkpoint scores {val['score']:.4f} on validation, the "
+                           f"selection recorded {sel['score']:.4f} (step {sel['step']}); the run folder is inconsistent")
+    wall = [e for e in state.get("chunk_wall", []) if e[0] <= T.TRAIN_STEPS(budget)]
     extra = {
         "train_steps": int(T.TRAIN_STEPS(budget)), "steps_reached": int(state["steps_done"]),
         "episodes": len([e for e in state["episodes"] if e["timestep"] <= T.TRAIN_STEPS(budget)]),
         "selected_step": int(sel["step"]), "validation_at_selection": val,
-        "wall_s": float(sel.get("wall_s", state["wall_s"])), "resumed_at": state["resumed_at"],
+        "wall_s": float(state.get("milestones", {}).get(budget, {}).get("wall_s", wall[-1][1] if wall else state["wall_s"])),
+        "resumed_at": state["resumed_at"],
         "ddpg": state["config"],
         "curve": [[e["timestep"], e["return"], e["q_mean"], e["q_sum"]] for e in state["episodes"]
                   if e["timestep"] <= T.TRAIN_STEPS(budget)],

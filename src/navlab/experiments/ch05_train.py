@@ -2,7 +2,8 @@
 
 One run per seed lives in ``results/ch05/train/seed<N>/`` (git-ignored; ``$NAVLAB_CH05_RUNS`` moves
 it): ``latest.zip`` + ``latest_replay.pkl`` (the model and its replay buffer after the last chunk),
-``best.zip`` (the policy with the best validation score so far) and ``state.json`` (steps done,
+``best.zip`` (the policy with the best validation score so far; each improvement is also kept as
+``best_step<N>.zip``, so a smaller budget's selection survives a longer run) and ``state.json`` (steps done,
 per-episode return and Q, validation history, wall time). Training runs in chunks of
 ``EVAL_EVERY`` steps; after each chunk the policy is scored on fixed *validation* episodes
 (:data:`VALIDATION_SEED`, never the rhomboid test trajectory) and everything is written atomically,
@@ -31,7 +32,7 @@ from navlab.fileio import atomic_path, atomic_write_text
 from navlab.paths import REPO_ROOT
 
 __all__ = ["TRAIN_STEPS", "EVAL_EVERY", "VALIDATION_SEED", "validation_starts", "validation_score", "run_dir",
-           "train_seed", "read_state", "env_params", "load_best", "best_path"]
+           "train_seed", "read_state", "env_params", "load_best", "best_path", "selection"]
 
 TRAIN_STEPS = PerBudget(smoke=1_500, quick=50_000, full=560_000)
 """Environment steps per seed: the paper's scale is ~1 400 episodes of up to 400 steps (560k)."""
@@ -128,9 +129,25 @@ def _save_model(model: Any, path: Path, replay: bool = False) -> None:
                     tmp_pkl.unlink()
 
 
+def selection(state: dict[str, Any], budget: str) -> dict[str, Any]:
+    """The validation entry selected for ``budget``: the best score among evaluations at or before
+    ``TRAIN_STEPS(budget)`` (the earliest on a tie)."""
+    limit = TRAIN_STEPS(budget)
+    vals = [v for v in state["validation"] if v["step"] <= limit]
+    if not vals:
+        raise ValueError(f"run seed{state['seed']} has no validation at or before {limit} steps")
+    return max(vals, key=lambda v: (v["score"], -v["step"]))
+
+
 def best_path(seed: int, budget: str | None = None) -> Path:
-    """``best_<budget>.zip`` (the policy selected when the run passed that budget), else ``best.zip``."""
+    """The policy selected for ``budget``: ``best_step<N>.zip`` of :func:`selection` (every improvement
+    is kept under its step), else ``best_<budget>.zip``, else ``best.zip``."""
     folder = run_dir(seed, budget)
+    state = read_state(seed, budget)
+    if budget is not None and state is not None and state["validation"]:
+        step_file = folder / f"best_step{selection(state, resolve_budget(budget))['step']}.zip"
+        if step_file.exists():
+            return step_file
     if budget is not None and (folder / f"best_{budget}.zip").exists():
         return folder / f"best_{budget}.zip"
     return folder / "best.zip"
@@ -198,8 +215,10 @@ def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folde
         state["validation"].append({"step": state["steps_done"], **{k: round(v, 4) for k, v in val.items()}})
         if state["best"] is None or val["score"] > state["best"]["score"]:
             _save_model(model, folder / "best.zip")
+            shutil.copyfile(folder / "best.zip", folder / f"best_step{state['steps_done']}.zip")
             state["best"] = {"step": state["steps_done"], **val}
         state["wall_s"] = round(state["wall_s"] + time.time() - t0, 1)
+        state.setdefault("chunk_wall", []).append([state["steps_done"], state["wall_s"]])
         for b in ("smoke", "quick", "full"):  # the selected policy of each budget the run passes
             if TRAIN_STEPS(b) == state["steps_done"]:
                 shutil.copyfile(folder / "best.zip", folder / f"best_{b}.zip")

@@ -262,7 +262,8 @@ def evaluate(model: Any, name: str, level: str, n_episodes: int, budget: str | N
         if k < keep_paths:
             paths.append(np.array(base.path))
     df = pd.DataFrame(rows)
-    df.attrs["paths"] = paths
+    if keep_paths:
+        df.attrs["paths"] = paths
     return df
 
 
@@ -354,10 +355,26 @@ def roughness(actor_loss: Sequence[Sequence[float]], start: int = 0) -> float:
     return float(np.std(np.diff(arr))) if arr.size > 2 else float("nan")
 
 
-def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]]) -> pd.DataFrame:
-    """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed)."""
+def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = ()) -> pd.DataFrame:
+    """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed).
+
+    A claim whose agents are not all available is ``undetermined`` and names the missing agents."""
     rows = []
+    have = set(episodes["agent"]) if len(episodes) else set()
+
+    def need(names: Sequence[str]) -> str | None:
+        lack = [n for n in names if n not in have]
+        return (f"agents not available: {', '.join(lack)} (train them: navlab train ch06)") if lack else None
     # 1. SR SaferSAC > SAC > TD3 on every map
+    if need(TABLE1_AGENTS):
+        why = need(TABLE1_AGENTS)
+        return C.claims_table([
+            C.claim("Success rate SaferSAC > SAC > TD3 on every validation map", "Table 1", "n/a", C.undetermined(why)),
+            *[C.claim(c, p, "n/a", C.undetermined(need(ag) or why)) for c, p, ag in (
+                ("Removing AASP costs most success, then FPER, then SI (Map 2)", "Table 2", TABLE2_AGENTS),
+                ("θ_obs = 8 m gives the highest success rate (an inverted U over 5-10 m)", "Table 3", TABLE3_AGENTS),
+                ("SaferSAC's actor loss is the smoothest", "Figs. 5-6", TABLE1_AGENTS),
+                ("SaferSAC navigates faster than SAC (NT ratio < 1)", "Table 1", TABLE1_AGENTS))]])
     per_map = {}
     for level in VALIDATION:
         a, b, c = (_rates(episodes, n, level) for n in TABLE1_AGENTS)
@@ -370,7 +387,7 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]]) -> pd.DataF
                         ours, C.combine(per_map, what="maps")))
     # 2. AASP costs most, then FPER, then SI
     k = {n: _rates(episodes, n) for n in TABLE2_AGENTS}
-    order = C.combine([C.rate_greater(*k["safersac"], *k["safersac_wo_si"], names=("SaferSAC", "w/o SI")),
+    order = C.undetermined(need(TABLE2_AGENTS)) if need(TABLE2_AGENTS) else C.combine([C.rate_greater(*k["safersac"], *k["safersac_wo_si"], names=("SaferSAC", "w/o SI")),
                        C.rate_greater(*k["safersac_wo_si"], *k["safersac_wo_fper"], names=("w/o SI", "w/o FPER")),
                        C.rate_greater(*k["safersac_wo_fper"], *k["safersac_wo_aasp"], names=("w/o FPER", "w/o AASP"))])
     rows.append(C.claim("Removing AASP costs most success, then FPER, then SI (Map 2)",
@@ -378,7 +395,7 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]]) -> pd.DataF
                         ", ".join(f"{AGENTS[n].label} {C.fmt_rate(*k[n])}" for n in TABLE2_AGENTS), order))
     # 3. θ_obs = 8 m is best
     kt = {n: _rates(episodes, n) for n in TABLE3_AGENTS}
-    best = C.combine([C.rate_greater(*kt["safersac"], *kt[n], names=("θ=8", AGENTS[n].label)) for n in TABLE3_AGENTS
+    best = C.undetermined(need(TABLE3_AGENTS)) if need(TABLE3_AGENTS) else C.combine([C.rate_greater(*kt["safersac"], *kt[n], names=("θ=8", AGENTS[n].label)) for n in TABLE3_AGENTS
                       if n != "safersac"])
     rows.append(C.claim("θ_obs = 8 m gives the highest success rate (an inverted U over 5-10 m)",
                         "Table 3: SR 50.0, 66.7, 70.0, 93.3, 83.3, 76.7 % for θ = 5..10 m",
@@ -387,7 +404,7 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]]) -> pd.DataF
     # 4. actor loss smoothest (last stage, per seed)
     rough = {n: [roughness(r.extra.get("actor_loss", []), r.extra.get("stage_start", [0])[-1]) for r in records.get(n, [])]
              for n in TABLE1_AGENTS}
-    if all(len(v) for v in rough.values()):
+    if all(len(v) and np.isfinite(v).any() for v in rough.values()):
         dec = C.combine([C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label), higher_is_better=False)
                          for n in ("sac", "td3")])
         ours = ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items())
@@ -412,11 +429,25 @@ def _table_agents() -> list[str]:
     return list(dict.fromkeys(TABLE1_AGENTS + TABLE2_AGENTS + TABLE3_AGENTS))
 
 
+def available_agent(name: str, seed: int, budget: str) -> Any | None:
+    """The stored record of ``name``/``seed`` usable at ``budget`` (trained at it or larger, same env), else None."""
+    from navlab.budget import BUDGETS
+    from navlab.pretrained import diff_params
+
+    rec = find_pretrained(CHAPTER, file_name(name, seed))
+    if rec is None or BUDGETS.index(rec.budget) < BUDGETS.index(budget):
+        return None
+    if diff_params(rec.env_params, recorded_env_params(AGENTS[name], CONFIG(budget))):
+        return None
+    return rec
+
+
 def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
-        sweep_dir: str | Path | None = None, n_jobs: int = 1) -> ExperimentResult:
+        sweep_dir: str | Path | None = None, n_jobs: int = 1, train_missing: bool = True) -> ExperimentResult:
     """Tables 1-3 (ours beside the paper's), training curves, claims.
 
-    Agents come from the pretrained store (user-trained first, then shipped) or are trained on the spot.
+    Agents come from the pretrained store (user-trained first, then shipped) or, with ``train_missing``, are
+    trained on the spot; without it a missing agent's rows are left out and the claims that need it say so.
     Tables 2-3 run through the sweep engine into ``sweep_dir`` (a temporary folder by default).
     """
     from navlab import papers
@@ -427,36 +458,53 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     cfg = CONFIG(budget)
     result = ExperimentResult(CHAPTER, budget, seeds)
     frames, records = [], {n: [] for n in _table_agents()}
-    paths = {}
+    paths: dict = {}
+    missing: list[str] = []
+    usable = {(n, s): train_missing or available_agent(n, s, budget) is not None for n in _table_agents() for s in seeds}
     for seed in seeds:
         for name in TABLE1_AGENTS:
+            if not usable[(name, seed)]:
+                missing.append(file_name(name, seed))
+                continue
             model, rec = get_agent(name, seed, budget, progress=progress)
             records[name].append(rec)
             for level in VALIDATION:
                 ep = evaluate(model, name, level, cfg.eval_episodes, budget, keep_paths=2 if seed == seeds[0] else 0)
+                trajectories = ep.attrs.pop("paths", [])  # arrays in attrs would break pandas.concat
                 if seed == seeds[0]:
-                    paths[(name, level)] = ep.attrs["paths"]
+                    paths[(name, level)] = trajectories
                 frames.append(ep.assign(seed=seed))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(sweep_dir) if sweep_dir is not None else Path(tmp)
-        runs = [r for r in sweep_runs(budget, seeds) if r.params["agent"] != "safersac"]
+        runs = []
+        for r in sweep_runs(budget, seeds):
+            if r.params["agent"] == "safersac":
+                continue  # evaluated on Map 2 above
+            if usable[(r.params["agent"], r.params["seed"])]:
+                runs.append(r)
+            else:
+                missing.append(file_name(r.params["agent"], r.params["seed"]))
         run_sweep(runs, sweep_run_one, out, n_jobs=n_jobs, progress=progress, desc="ch06 ablations + θ_obs")
+        wanted = {r.run_id for r in runs}
         for res in load_results(out):
-            if res["params"]["budget"] == budget and res["params"]["seed"] in seeds:
+            if res["run_id"] in wanted:
                 frames.append(pd.DataFrame(res["result"]["episodes"]))
-    episodes = pd.concat(frames, ignore_index=True)
     for name in _table_agents():
         if name not in TABLE1_AGENTS:
             for seed in seeds:
-                rec = find_pretrained(CHAPTER, file_name(name, seed))
+                rec = available_agent(name, seed, budget)
                 if rec is not None:
                     records[name].append(rec)
-    summary = summarise(episodes)
+    episodes = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+        columns=["agent", "map", "episode", "return", "outcome", "success", "collision", "time", "shortest", "path",
+                 "min_clearance", "seed"])
+    summary = summarise(episodes) if len(episodes) else pd.DataFrame(
+        columns=["agent", "method", "map", "episodes", "ACR", "SR", "SR_low", "SR_high", "CR", "NT", "SPL"])
     t1 = summary[summary["agent"].isin(TABLE1_AGENTS)]
     result.tables["table1_vs_paper"] = with_paper(t1.drop(columns="agent"), papers.table(STUDY, "table1"), ["map", "method"])
     t2 = summary[summary["agent"].isin(TABLE2_AGENTS) & (summary["map"] == "Map 2")].copy()
-    p2 = papers.table(STUDY, "table2")
-    result.tables["table2_vs_paper"] = with_paper(t2.drop(columns=["agent", "map"]), p2, ["method"])
+    result.tables["table2_vs_paper"] = with_paper(t2.drop(columns=["agent", "map"]), papers.table(STUDY, "table2"),
+                                                  ["method"])
     t3 = summary[summary["agent"].isin(TABLE3_AGENTS) & (summary["map"] == "Map 2")].copy()
     t3["theta_obs"] = [AGENTS[a].theta_obs for a in t3["agent"]]
     result.tables["table3_vs_paper"] = with_paper(t3.drop(columns=["agent", "map", "method"]),
@@ -465,12 +513,15 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     result.tables["training"] = pd.DataFrame([{"agent": n, "seed": r.seed, "budget": r.budget, "source": r.source,
                                                "train_seconds": r.extra.get("train_seconds"),
                                                "steps_per_second": r.extra.get("steps_per_second")}
-                                              for n, rs in records.items() for r in rs])
+                                              for n, rs in records.items() for r in rs],
+                                             columns=["agent", "seed", "budget", "source", "train_seconds",
+                                                      "steps_per_second"])
     result.figures["training_curves"] = plots.training_curves({n: records[n] for n in TABLE1_AGENTS})
     result.figures["actor_loss"] = plots.actor_loss({n: records[n] for n in TABLE1_AGENTS})
-    result.figures["sr_tables"] = plots.sr_bars(summary, [AGENTS[n].label for n in TABLE1_AGENTS])
-    result.extra.update(records=records, paths=paths, summary=summary)
-    result.claims = claims(episodes, records)
+    result.figures["sr_tables"] = plots.sr_bars(summary, [AGENTS[n].label for n in TABLE1_AGENTS],
+                                                papers.table(STUDY, "table1"))
+    result.extra.update(records=records, paths=paths, summary=summary, missing=missing)
+    result.claims = claims(episodes, records, missing)
     return result
 
 
@@ -496,7 +547,7 @@ def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str
             model, extra = train_agent(name, seed, budget, progress)
             extra["quality_floor"] = quality_floor(model, name, budget)
             written.append(save_pretrained(model, CHAPTER, file_name(name, seed),
-                                           command=f"{command} --budget {budget} --seed {seed}", seed=seed,
+                                           command=command, seed=seed,
                                            budget=budget, env_params=recorded_env_params(spec, cfg), extra=extra,
                                            ship=ship, force=force))
     return written

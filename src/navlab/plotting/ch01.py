@@ -101,3 +101,46 @@ def _smooth(y: np.ndarray, window: int) -> np.ndarray:
     kernel = np.ones(window) / window
     head = np.cumsum(y[: window - 1]) / np.arange(1, window)
     return np.concatenate([head, np.convolve(y, kernel, mode="valid")])
+
+
+def plot_values_beside_cliff(env: "GridWorld", values: "pd.DataFrame", title: str = ""):
+    """Left: the map with the greedy paths of q_* (Q-learning) and of the best ε-greedy policy
+    (SARSA). Right: the state value max_a q(s, ·) of each column, one line per row above the
+    cliff (solid: the row right beside it), for both. ``values`` from
+    :func:`navlab.experiments.ch01.values_beside_cliff`."""
+    fig, (ax_map, ax_v) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [1, 1.3]})
+    paths = values.attrs.get("paths", {})
+    lengths = ", ".join(f"{a} {len(p) - 1}" for a, p in paths.items())
+    plot_grid(env, paths=paths, ax=ax_map, title=f"greedy paths ({lengths} steps)")
+    rows = sorted(values["row"].unique())
+    for algo in ("q_learning", "sarsa"):
+        for r in rows:
+            sub = values[values["row"] == r]
+            beside = r == rows[-1]
+            ax_v.plot(sub["col"], sub[algo], color=ALGO_COLORS[algo], ls="-" if beside else ":",
+                      lw=2 if beside else 1, marker="o" if beside else None, ms=3,
+                      label=f"{algo}, row {r}" + (" (beside the cliff)" if beside else ""))
+    ax_v.set_xlabel("column")
+    ax_v.set_ylabel("value max_a q(s, a)")
+    ax_v.grid(alpha=0.3)
+    ax_v.legend(fontsize=7, ncol=2)
+    ax_v.set_title(title or f"exact values at ε = {values.attrs.get('epsilon', float('nan')):g}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def clip_return_axis(fig, after_episode: int = 50, margin: float = 0.1):
+    """Zoom the return axis of a :func:`plot_learning_curves` figure (its first axes) onto the
+    curves after ``after_episode`` episodes, so that the gap between the algorithms — a few units
+    per episode on the cliff world, against early returns of −1000 — is visible. Returns ``fig``;
+    the title says the axis is clipped."""
+    ax = fig.axes[0]
+    ys = [np.asarray(line.get_ydata(), float)[int(after_episode):] for line in ax.get_lines()]
+    ys = [y for y in ys if y.size]
+    if not ys:
+        return fig
+    lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+    pad = margin * max(hi - lo, 1.0)
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.set_title(f"return axis clipped to episodes > {after_episode}", fontsize=8)
+    return fig

@@ -141,3 +141,33 @@ def side_by_side_figure(paths: dict[str, list[dict]], max_episodes: int = 4):
             ax.set_ylabel("")
     fig.tight_layout()
     return fig
+
+
+def success_rates(episodes: pd.DataFrame, names: Sequence[str] | None = None, outcome: str = "target_reached",
+                  title: str = "", paper: pd.Series | None = None) -> Figure:
+    """Bar chart of each agent's rate of ``outcome`` (percent, pooled over its seeds and episodes)
+    with its Wilson 95 % interval as error bar, so that a difference inside the intervals is seen
+    as one. ``paper`` (name → percent) adds the paper's values as black ticks, labelled as the paper's."""
+    from navlab.claims import wilson_interval
+
+    names = list(names) if names is not None else list(dict.fromkeys(episodes["name"]))
+    k = [int((episodes.loc[episodes["name"] == n, "outcome"] == outcome).sum()) for n in names]
+    n = [int((episodes["name"] == nm).sum()) for nm in names]
+    rate = np.array([100.0 * a / b if b else np.nan for a, b in zip(k, n)])
+    ci = np.array([wilson_interval(a, b) if b else (np.nan, np.nan) for a, b in zip(k, n)]) * 100.0
+    fig = Figure(figsize=(max(6.0, 0.7 * len(names) + 2), 3.6))
+    ax = fig.subplots()
+    x = np.arange(len(names))
+    ax.bar(x, rate, color=[_style(nm)[1] for nm in names], alpha=0.7,
+           yerr=np.vstack([rate - ci[:, 0], ci[:, 1] - rate]), capsize=3, label="ours (Wilson 95 % interval)")
+    if paper is not None:
+        pv = [float(paper.get(nm, np.nan)) for nm in names]
+        ax.scatter(x, pv, marker="_", s=300, color="black", zorder=5, label="paper")
+    ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
+    ax.set_ylabel(f"{outcome.replace('_', ' ')} (%)")
+    ax.set_ylim(0, 105)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or f"{outcome} per agent; n = {min(n) if n else 0}–{max(n) if n else 0} episodes", fontsize=9)
+    fig.tight_layout()
+    return fig

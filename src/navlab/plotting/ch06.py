@@ -12,6 +12,11 @@ from matplotlib.figure import Figure
 COLORS = {"safersac": "tab:blue", "sac": "tab:orange", "td3": "tab:green"}
 
 
+def _legend(ax, **kw) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, **kw)
+
+
 def _smooth(y: np.ndarray, k: int) -> np.ndarray:
     if len(y) < k or k <= 1:
         return y
@@ -36,7 +41,7 @@ def training_curves(records: Mapping[str, Sequence[Any]], title: str = "training
     ax.set_xlabel("training step")
     ax.set_ylabel("episode return")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    _legend(ax)
     fig.tight_layout()
     return fig
 
@@ -56,7 +61,7 @@ def actor_loss(records: Mapping[str, Sequence[Any]], title: str = "actor loss pe
     ax.set_xlabel("training step")
     ax.set_ylabel("actor loss")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    _legend(ax)
     fig.tight_layout()
     return fig
 
@@ -86,7 +91,7 @@ def sr_bars(summary: pd.DataFrame, methods: Sequence[str], paper: pd.DataFrame |
     ax.set_ylabel("SR (%)")
     ax.set_ylim(0, 105)
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    _legend(ax)
     fig.tight_layout()
     return fig
 
@@ -143,7 +148,7 @@ def box_errors(errors: pd.DataFrame, title: str = "3D box error against the nois
     ax.set_xticks(range(len(faces)), faces)
     ax.set_ylabel("mean |error| (m)")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    _legend(ax)
     fig.tight_layout()
     return fig
 
@@ -156,7 +161,7 @@ def buffer_fill(sizes: Mapping[str, int], capacities: Mapping[str, int], batch: 
     ax.bar(names, [capacities[n] for n in names], color="0.85", label="capacity")
     ax.bar(names, [sizes[n] for n in names], color="tab:blue", label="held")
     ax.set_ylabel("transitions")
-    ax.legend(fontsize=8)
+    _legend(ax)
     vals = [batch.get(n, 0) for n in names]
     bx.pie([v for v in vals if v > 0], labels=[n for n, v in zip(names, vals) if v > 0], autopct="%d%%")
     bx.set_title("one batch")
@@ -181,6 +186,6 @@ def trajectories(cylinders: np.ndarray, moving: np.ndarray, paths: Mapping[str, 
     ax.set_xlim(-half, half)
     ax.set_ylim(-half, half)
     ax.set_aspect("equal")
-    ax.legend(fontsize=8)
+    _legend(ax)
     ax.set_title(title)
     return fig

@@ -133,3 +133,44 @@ def panel(budget: str | None = None):
     ui.add_class("navlab-panel")  # the browser test finds panels by this class (CONTRIBUTING.md)
     ui.train = _train
     return ui
+
+
+# --------------------------------------------------------------------------- feel it first: ε and the values by the cliff
+def epsilon_values(epsilon: float = 0.1, gamma: float = 1.0):
+    """Callback of :func:`epsilon_panel`: the exact values next to the cliff of what Q-learning
+    learns (q_*) and what SARSA learns at a constant ``epsilon`` (no training: Bellman sweeps,
+    :func:`navlab.experiments.ch01.values_beside_cliff`). Returns ``(figure, values)``."""
+    from navlab.experiments.ch01 import values_beside_cliff
+    from navlab.plotting.ch01 import plot_values_beside_cliff
+
+    if not 0.0 <= float(epsilon) <= 1.0:
+        raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
+    env = SETUPS["cliff_world"].env()
+    values = values_beside_cliff(env, float(epsilon), gamma)
+    return plot_values_beside_cliff(env, values), values
+
+
+def epsilon_panel():
+    """Drag ε: the cliff world's values and greedy paths for Q-learning and SARSA, recomputed
+    exactly at once (tens of ms). Returns the ipywidgets container."""
+    import ipywidgets as W
+    from IPython.display import display
+
+    eps = W.FloatSlider(value=0.1, min=0.0, max=0.5, step=0.01, description="ε", continuous_update=False)
+    out = W.Output()
+
+    def redraw(_=None):
+        with out:
+            out.clear_output(wait=True)
+            fig, values = epsilon_values(eps.value)
+            display(fig)
+            plt.close(fig)
+            beside = values[values["row"] == values["row"].max()]
+            print(f"mean value beside the cliff: Q-learning {beside['q_learning'].mean():.1f}, "
+                  f"SARSA {beside['sarsa'].mean():.1f}")
+
+    eps.observe(redraw, names="value")
+    redraw()
+    ui = W.VBox([eps, out]).add_class("navlab-panel")
+    ui.redraw = redraw
+    return ui

@@ -86,3 +86,55 @@ def panel(budget: str = "quick"):  # pragma: no cover - UI wiring only; callback
     redraw()
     return W.VBox([W.HBox([w2, start]), W.HBox([bs_i, bx, by, retrain]), out]).add_class("navlab-panel")
 
+
+
+# --------------------------------------------------------------------------- feel it first: fly a path of your own
+def path_through(start: int, waypoints: Sequence[Sequence[float]]) -> list[tuple[float, float]]:
+    """The polyline start (Table 5.1 index) → ``waypoints`` → goal centre."""
+    from navlab.envs.connectivity_city import GOAL
+
+    return [tuple(START_POINTS[int(start)]), *[tuple(map(float, w)) for w in waypoints], tuple(GOAL)]
+
+
+def on_path_change(start: int, waypoints: Sequence[Sequence[float]], scene: Scene | None = None, heat=None):
+    """Callback of :func:`path_panel`: ``(figure, path)`` for the path start → waypoints → goal, with
+    its average and worst SINR and its length (:func:`navlab.experiments.ch03.path_sinr`)."""
+    from navlab.plotting.ch03 import path_figure
+
+    scene = scene or default_scene()
+    path = ch03.path_sinr(path_through(start, waypoints), scene)
+    return path_figure(scene, heat if heat is not None else live_heatmap(scene), path), path
+
+
+def path_panel():
+    """Drag two waypoints of a path from a start to the goal over the live heat map; read its
+    average SINR and length at once (no agent, no training). Returns the ipywidgets container."""
+    import ipywidgets as W
+    import matplotlib.pyplot as plt
+    from IPython.display import display
+
+    scene = default_scene()
+    heat = live_heatmap(scene)
+    kw = dict(min=0, max=500, step=10, continuous_update=False)
+    sl = [W.IntSlider(value=100, description="point 1 x", **kw), W.IntSlider(value=200, description="point 1 y", **kw),
+          W.IntSlider(value=200, description="point 2 x", **kw), W.IntSlider(value=350, description="point 2 y", **kw)]
+    start = W.Dropdown(options=[(f"[{x:g}, {y:g}]", i) for i, (x, y) in enumerate(START_POINTS)], value=0,
+                       description="start")
+    out = W.Output()
+
+    def redraw(*_):
+        with out:
+            out.clear_output(wait=True)
+            fig, path = on_path_change(start.value, [(sl[0].value, sl[1].value), (sl[2].value, sl[3].value)],
+                                       scene, heat)
+            display(fig)
+            plt.close(fig)
+            print(f"length {path['length_m']:.0f} m, average SINR {path['avg_sinr_db']:.1f} dB, "
+                  f"worst {path['worst_sinr_db']:.1f} dB")
+
+    for w in (*sl, start):
+        w.observe(redraw, names="value")
+    redraw()
+    ui = W.VBox([W.HBox(sl[:2] + [start]), W.HBox(sl[2:]), out]).add_class("navlab-panel")
+    ui.redraw = redraw
+    return ui

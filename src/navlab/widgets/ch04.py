@@ -34,9 +34,20 @@ def on_reward_change(gamma_oa: float, gamma_tc: float, delta: float, beta: float
     return plot_field(field)
 
 
+def episode_readout(gamma_oa: float, gamma_tc: float, delta: float, beta: float, scenario: str = "CA1",
+                    layout_seed: int = 3) -> pd.DataFrame:
+    """The reward panel's per-episode read-out: returns of the straight path and of detours under
+    these weights (:func:`navlab.experiments.ch04.scripted_returns`)."""
+    from navlab.experiments.ch04 import scripted_returns
+
+    return scripted_returns(gamma_oa, gamma_tc, delta, beta, scenario=scenario, layout_seed=layout_seed)
+
+
 def reward_panel(scenario: str = "CA1"):
-    """Sliders for γ_OA, γ_TC, δ, β and the course; redraws the reward field live."""
+    """Sliders for γ_OA, γ_TC, δ, β and the course; redraws the reward field live, with the
+    per-episode return of a few scripted paths (:func:`episode_readout`)."""
     import ipywidgets as W
+    import matplotlib.pyplot as plt
     from IPython.display import display
 
     out = W.Output()
@@ -54,6 +65,11 @@ def reward_panel(scenario: str = "CA1"):
             out.clear_output(wait=True)
             res = on_reward_change(scenario=scenario, **{k: w.value for k, w in s.items()})
             display(res if not isinstance(res, str) else W.HTML(f"<b>{res}</b>"))
+            if not isinstance(res, str):
+                plt.close(res)
+                ro = episode_readout(scenario=scenario, **{k: w.value for k, w in s.items() if k != "course_deg"})
+                print("per-episode return of scripted paths under these weights (not a policy):")
+                display(ro.round(2))
 
     for w in s.values():
         w.observe(redraw, names="value")

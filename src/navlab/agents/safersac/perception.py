@@ -182,20 +182,26 @@ def detect_semantic(planar: np.ndarray, perspective: np.ndarray, segmentation: n
 
 
 def detect_udepth(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrinsics, *, bin_size: float = 0.5,
-                  min_height: float = 1.0, camera_height: float | None = None, robust: bool = True,
-                  min_pixels: int = 3) -> list[Detection]:
+                  min_height: float = 2.0, camera_height: float | None = None, robust: bool = True,
+                  min_pixels: int = 3, median: int = 3) -> list[Detection]:
     """The "w/o SI" detector: U-depth map (Lin, Zhu and Alonso-Mora 2020) from depth only.
 
     The U-depth map counts, for each image column and depth bin, the pixels at that depth. A vertical
     obstacle of height ``h`` at depth ``d`` fills about ``h·f/d`` pixels of one bin; the ground spreads
     over many bins. Cells with at least ``max(min_pixels, min_height·f/d)`` pixels are obstacle cells;
     connected cells (``ndimage.label``) form one obstacle, whose pixels (columns of the blob, depth
-    within its bins) give the box. If ``camera_height`` is known, pixels within 0.3 m of the ground are
-    removed first. Labels are -1 (no identity).
+    within its bins) give the box; boxes lower than ``min_height / 2`` are dropped. If ``camera_height`` is known,
+    pixels within 0.3 m of the ground are removed first. The depth images are first passed through a
+    ``median`` × ``median`` median filter (speckle and flying pixels would otherwise fill U-depth cells; without
+    semantics there is no mask to confine them). Labels are -1 (no identity).
     """
     planar, perspective = np.asarray(planar, float), np.asarray(perspective, float)
     if planar.shape != (cam.height, cam.width) or perspective.shape != planar.shape:
         raise ValueError(f"planar and perspective must be ({cam.height}, {cam.width})")
+    if median > 1:
+        ratio = np.where(planar > 0, perspective / np.maximum(planar, 1e-9), 1.0)
+        planar = ndimage.median_filter(planar, size=median, mode="nearest")
+        perspective = planar * ratio  # keep the exact per-pixel ray geometry of Eq. 4
     pts = points_eq4(planar, perspective, cam)
     valid = (planar > 0) & (perspective < cam.max_range - 1e-6)
     if camera_height is not None:
@@ -214,7 +220,7 @@ def detect_udepth(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrin
         cell = blobs == k
         m = valid & cell[b, cols]
         det = _detection(-1, pts[m], perspective[m], robust)
-        if det is not None and det.n_pixels >= min_pixels:
+        if det is not None and det.n_pixels >= min_pixels and det.size[1] >= min_height / 2:
             out.append(det)
     return sorted(out, key=lambda d: d.distance)
 

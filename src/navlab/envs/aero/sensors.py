@@ -64,6 +64,9 @@ def _cull(arr: np.ndarray, oid: np.ndarray, reach: np.ndarray, origins: np.ndarr
         off = np.abs((np.arctan2(dy, dx) - yaws[:, None] + math.pi) % (2 * math.pi) - math.pi)
         margin = np.arcsin(np.clip(reach / np.maximum(dist, 1e-12), 0.0, 1.0))
         keep &= (dist <= reach) | (off <= half_fov + margin)
+    if len(arr) == 1:  # one world: plain boolean indexing is cheaper
+        k = keep[0]
+        return arr[:, k], oid[:, k]
     n = int(keep.sum(axis=1).max())
     order = np.argsort(~keep, axis=1, kind="stable")[:, :n]
     arr = np.take_along_axis(arr, order[..., None], axis=1)
@@ -80,8 +83,13 @@ def _padded(worlds: Sequence[World], origins: np.ndarray | None = None, yaws: np
     """Cylinders (B, Nc, 4), boxes (B, Nb, 6), ids (B, Nc), (B, Nb) of the obstacles a sensor at
     ``origins`` looking along ``yaws`` can see within ``max_range`` and ``half_fov`` (a cheap,
     conservative cull); padding lies far away with height -inf and is never hit."""
-    cyl, cid = _pad([w.cylinders for w in worlds], [w.ids[: w.n_cylinders] for w in worlds], 4)
-    box, bid = _pad([w.boxes for w in worlds], [w.ids[w.n_cylinders:] for w in worlds], 6)
+    if len(worlds) == 1:  # one world: no padding needed
+        w = worlds[0]
+        cyl, cid = w.cylinders[None], w.ids[None, : w.n_cylinders]
+        box, bid = w.boxes[None], w.ids[None, w.n_cylinders:]
+    else:
+        cyl, cid = _pad([w.cylinders for w in worlds], [w.ids[: w.n_cylinders] for w in worlds], 4)
+        box, bid = _pad([w.boxes for w in worlds], [w.ids[w.n_cylinders:] for w in worlds], 6)
     if origins is not None:
         yaws = np.zeros(len(worlds)) if yaws is None else yaws
         cyl, cid = _cull(cyl, cid, cyl[:, :, 2], origins, yaws, half_fov, max_range)
@@ -163,9 +171,9 @@ def _cast(worlds: Sequence[World], origins: np.ndarray, dirs: np.ndarray, slopes
         full = (height[:, None, :] - z0[:, None, None]) >= b_max * s_in
     occ_all = np.where(full, s_in, np.inf)
     occ_k = np.argmin(occ_all, axis=2)  # (B, W)
-    occ_s = np.take_along_axis(occ_all, occ_k[..., None], axis=2)[..., 0]
-    occ_s = np.where(occ_s <= s_cap, occ_s, np.inf)
-    occ_id = np.where(np.isfinite(occ_s), np.take_along_axis(ids, occ_k, axis=1), ID_NONE)
+    occ_s = occ_all.min(axis=2)
+    occ_s[occ_s > s_cap] = np.inf
+    occ_id = np.where(np.isfinite(occ_s), ids[np.arange(B)[:, None], occ_k], ID_NONE)
     s_res = np.broadcast_to(occ_s[:, None, :], (B, H, W)).copy()
     id_res = np.broadcast_to(occ_id[:, None, :], (B, H, W)).astype(np.int32)
     partial = ~full & (s_in <= np.minimum(s_cap, occ_s)[..., None])
@@ -204,7 +212,7 @@ def class_images(worlds: Sequence[World], ids: np.ndarray) -> np.ndarray:
     for k, w in enumerate(worlds):
         lut[k, : len(w) + 2] = np.concatenate([[CLASS_NONE, CLASS_GROUND], w.classes])
     flat = ids.reshape(len(worlds), -1) + 1
-    return np.take_along_axis(lut, flat, axis=1).reshape(ids.shape)
+    return lut[np.arange(len(worlds))[:, None], flat].reshape(ids.shape)
 
 
 @dataclass(frozen=True)
@@ -245,7 +253,8 @@ class DepthNoise:
 
 @dataclass(frozen=True)
 class DepthFrame:
-    """One camera frame: planar and perspective depth (m), instance ids and class labels, all (H, W)."""
+    """One camera frame: planar and perspective depth (m), instance ids and class labels, all (H, W)
+    (or (B, H, W) from :meth:`DepthCamera.render_batch`; ``classes`` is None when not asked for)."""
 
     planar: np.ndarray
     perspective: np.ndarray
@@ -298,8 +307,9 @@ class DepthCamera:
         return np.stack([c - self.a[None, :] * s, s + self.a[None, :] * c], axis=-1)  # (B, W, 2)
 
     def render_batch(self, worlds: Sequence[World], positions: np.ndarray, yaws: np.ndarray,
-                     rng: np.random.Generator | None = None) -> DepthFrame:
-        """Frames for B worlds at once: each array has shape (B, H, W)."""
+                     rng: np.random.Generator | None = None, classes: bool = True) -> DepthFrame:
+        """Frames for B worlds at once: each array has shape (B, H, W) (``classes=False`` leaves the
+        class images as None, saving their lookup)."""
         positions = np.asarray(positions, dtype=float).reshape(-1, 3).copy()
         yaws = np.asarray(yaws, dtype=float).reshape(-1)
         if len(worlds) != len(positions) or len(yaws) != len(positions):
@@ -325,8 +335,8 @@ class DepthCamera:
             noisy = self.noise.apply(persp, rng, self.max_range)
             planar = noisy / self.ray_scale[None]
             persp = noisy
-        classes = class_images(worlds, ids)
-        return DepthFrame(planar, persp, ids, classes)
+        cls = class_images(worlds, ids) if classes else None
+        return DepthFrame(planar, persp, ids, cls)
 
     def _ground(self, worlds: Sequence[World], positions: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         B, W = dirs.shape[:2]
@@ -364,15 +374,15 @@ class DepthCamera:
         return np.where(anyb, hi, np.inf)
 
     def render_frame(self, world: World, position: Sequence[float], yaw: float,
-                     rng: np.random.Generator | None = None) -> DepthFrame:
+                     rng: np.random.Generator | None = None, classes: bool = True) -> DepthFrame:
         """One frame with class labels (:class:`DepthFrame`, each array (H, W))."""
-        f = self.render_batch([world], np.asarray(position, dtype=float)[None], np.array([yaw]), rng)
-        return DepthFrame(f.planar[0], f.perspective[0], f.instance[0], f.classes[0])
+        f = self.render_batch([world], np.asarray(position, dtype=float)[None], np.array([yaw]), rng, classes)
+        return DepthFrame(f.planar[0], f.perspective[0], f.instance[0], None if f.classes is None else f.classes[0])
 
     def render(self, world: World, position: Sequence[float], yaw: float,
                rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(planar, perspective, labels)``, each (H, W): depths in metres, instance ids."""
-        f = self.render_frame(world, position, yaw, rng)
+        f = self.render_frame(world, position, yaw, rng, classes=False)
         return f.planar, f.perspective, f.instance
 
 

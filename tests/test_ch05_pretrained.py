@@ -1,0 +1,30 @@
+"""The shipped ch05 agents: records complete, env parameters current, each loads and centres the bucket."""
+
+import numpy as np
+import pytest
+
+from navlab.experiments import ch05
+from navlab.experiments import ch05_train as T
+from navlab.pretrained import list_pretrained, load_record_model
+
+SHIPPED = [r for r in list_pretrained("ch05", source="shipped")]
+
+
+def test_three_seeds_are_shipped():
+    assert sorted(r.seed for r in SHIPPED) == [0, 1, 2], "ship the agents with `navlab train ch05 --budget quick --seed 0-2 --ship`"
+
+
+@pytest.mark.parametrize("rec", SHIPPED, ids=lambda r: r.name)
+def test_shipped_agent_loads_runs_and_meets_its_floor(rec):
+    assert rec.command.startswith("navlab train ch05") and rec.budget in ("quick", "full")
+    assert rec.algorithm_path == "navlab.agents.sb3.ddpg:TwoRateDDPG"
+    assert rec.extra["steps_reached"] >= T.TRAIN_STEPS(rec.budget)
+    model = load_record_model(rec, T.env_params())
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)
+    val = T.validation_score(model)
+    assert val["score"] == pytest.approx(rec.extra["validation_at_selection"]["score"], abs=1e-3)
+    floor = rec.extra["quality_floor"]
+    assert val["centred"] >= floor["min"]
+    # and it acts sensibly on the rhomboid: never loses the target
+    run = ch05.rhomboid_run(ch05.rl_controller(model), [0])
+    assert not run.lost.any() and np.isfinite(run.error_px).all()

@@ -1,0 +1,58 @@
+"""Figures added for teaching (issue 13): each shows what it claims to show."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np
+import pandas as pd
+import pytest
+
+
+def test_clip_return_axis_zooms_on_the_late_curves():
+    from navlab.plotting.ch01 import clip_return_axis, plot_learning_curves
+
+    h = pd.DataFrame({"return": np.r_[np.full(20, -1000.0), np.full(180, -20.0)], "steps": np.full(200, 15)})
+    h2 = h.assign(**{"return": h["return"] - 5})
+    fig = plot_learning_curves({"q_learning": [h2], "sarsa": [h]}, window=1)
+    assert fig.axes[0].get_ylim()[0] < -900
+    clip_return_axis(fig, after_episode=50)
+    lo, hi = fig.axes[0].get_ylim()
+    assert -40 < lo < -25 and -20 < hi < 0  # the 5-unit gap fills the axis
+
+
+def test_success_rates_bars_carry_wilson_intervals():
+    from navlab.claims import wilson_interval
+    from navlab.plotting.ch04 import success_rates
+
+    ep = pd.DataFrame({"name": ["C_1_1"] * 10 + ["C_3_1"] * 10,
+                       "outcome": ["target_reached"] * 9 + ["timeout"] + ["target_reached"] * 2 + ["timeout"] * 8})
+    fig = success_rates(ep, paper=pd.Series({"C_1_1": 92.0, "C_3_1": 51.0}))
+    ax = fig.axes[0]
+    bars = [p.get_height() for p in ax.patches]
+    assert bars == pytest.approx([90.0, 20.0])
+    lo, hi = wilson_interval(9, 10)
+    segs = [s for c in ax.collections for s in getattr(c, "get_segments", lambda: [])()]
+    assert any(np.allclose(np.asarray(s)[:, 1], [100 * lo, 100 * hi]) for s in segs)
+
+
+def test_ch03_training_curves_from_the_records():
+    from navlab.plotting.ch03 import training_curves
+
+    runs = [pd.DataFrame({"step": [1000, 2000, 3000], "starts_reaching_goal": [0, 1, 3], "mean_return": [-30.0, -5.0, 7.0]}),
+            pd.DataFrame({"step": [1000, 2000, 3000], "starts_reaching_goal": [0, 2, 3], "mean_return": [-20.0, -1.0, 7.0]})]
+    fig = training_curves({"DQN": runs, "A2C": []})
+    mean_line = [ln for ln in fig.axes[0].get_lines() if "mean of 2" in str(ln.get_label())][0]
+    assert mean_line.get_ydata() == pytest.approx([-25.0, -3.0, 7.0])
+
+
+def test_ch03_eval_histories_come_from_the_shipped_records():
+    from navlab.experiments.ch03 import eval_histories
+
+    h = eval_histories()
+    assert set(h) == {"DQN", "A2C"}
+    for runs in h.values():
+        for df in runs:
+            assert list(df.columns) == ["step", "starts_reaching_goal", "mean_return"]
+            assert df["step"].is_monotonic_increasing and df["starts_reaching_goal"].between(0, 3).all()
