@@ -91,3 +91,10 @@ def test_claim_rules_reject_a_one_sided_reading():
     row = c[c["claim"].str.contains("straight flight")].iloc[0]
     assert row["holds"] != "yes"
     assert c[c["claim"].str.contains("maximum Q")].iloc[0]["holds"] == "undetermined"
+
+
+def test_training_is_reproducible_for_a_seed():
+    _, a = ch02.train_agent("smoke", 5)
+    _, b = ch02.train_agent("smoke", 5)
+    assert a["history"] == b["history"] and len(a["history"]) >= 1
+    assert a["validation_mean_distance_m"] == b["validation_mean_distance_m"]

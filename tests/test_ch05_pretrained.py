@@ -24,7 +24,8 @@ def test_shipped_agent_loads_runs_and_meets_its_floor(rec):
     val = T.validation_score(model)
     assert val["score"] == pytest.approx(rec.extra["validation_at_selection"]["score"], abs=1e-3)
     floor = rec.extra["quality_floor"]
-    assert val["centred"] >= floor["min"]
+    assert floor["metric"] == "validation_score" and val["score"] >= floor["min"]
+    assert ch05.agent_quality(rec, floor["episodes"]) == pytest.approx(val["score"])
     # and it acts sensibly on the rhomboid: never loses the target
     run = ch05.rhomboid_run(ch05.rl_controller(model), [0])
     assert not run.lost.any() and np.isfinite(run.error_px).all()

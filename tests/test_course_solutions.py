@@ -101,3 +101,10 @@ def test_chapter_04_solutions_pass_their_checks():
     assert ex.check_gae(ns["gae"]).startswith("correct")
     ns = _define(s["Exercise 5"].solution)
     assert ex.check_clipped_surrogate(ns["clipped_surrogate"], ppo_fixed_batch()).startswith("correct")
+
+
+def test_tags_reach_the_solution_cell(tmp_path):
+    path = build_solution_notebook(SOLUTIONS_DIR / "04_ppo_reward_tradeoffs_usv.yml", tmp_path)
+    nb = nbformat.read(str(path), as_version=4)
+    cell = [c for c in nb.cells if c.cell_type == "code" and "MY_CA1_CHOICE = max(lower" in c.source]
+    assert len(cell) == 1 and "raises-exception" in cell[0].metadata["tags"]

@@ -32,3 +32,14 @@ def test_bad_input(tmp_path):
         parse_options(["agents"], {"agents": "..."})
     assert parse_options(["agents=a,b"], {"agents": "..."}) == {"agents": "a,b"}
     assert load_results(tmp_path / "none") == []
+
+
+def test_atomic_writes_leave_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    from navlab.fileio import atomic_write_json
+
+    path = atomic_write_json(tmp_path / "x.json", {"a": 1})
+    mode = stat.S_IMODE(os.stat(path).st_mode)
+    assert mode & stat.S_IRGRP and mode & stat.S_IROTH  # not mkstemp's private 0600

@@ -56,3 +56,27 @@ def test_ch03_eval_histories_come_from_the_shipped_records():
         for df in runs:
             assert list(df.columns) == ["step", "starts_reaching_goal", "mean_return"]
             assert df["step"].is_monotonic_increasing and df["starts_reaching_goal"].between(0, 3).all()
+
+
+def test_success_rates_at_0_and_100_percent():
+    """All or no successes: the interval touches the bar; no negative error bar from rounding."""
+    from navlab.plotting.ch04 import success_rates
+
+    for k in (0, 3, 7):
+        ep = pd.DataFrame({"name": ["C_2_1"] * 3 + ["C_3_1"] * 7,
+                           "outcome": ["target_reached"] * 3 + ["target_reached"] * k + ["timeout"] * (7 - k)})
+        success_rates(ep)
+
+
+def test_add_sinr_colorbar_once():
+    from navlab.envs.connectivity_city import default_scene
+    from navlab.envs.radio import heatmap
+    from navlab.plotting.ch03 import add_sinr_colorbar, trajectories_figure
+
+    scene = default_scene()
+    runs = [{"start": s, "algorithm": "DQN", "seed": 0, "path": np.array([[0.0, 0.0], [30.0, 30.0]])} for s in (0, 1)]
+    fig = trajectories_figure(scene, runs, heat=heatmap(scene, 20.0))
+    n = len(fig.axes)
+    add_sinr_colorbar(fig)
+    add_sinr_colorbar(fig)
+    assert len(fig.axes) == n + 1 and fig.axes[-1].get_ylabel() == "SINR (dB)"

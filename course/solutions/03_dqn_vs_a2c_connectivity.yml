@@ -25,8 +25,8 @@
     far from the other's, so only one of them flies through its ring of nulls or its strong signal.
   solution: |
     scores = {}
-    for x in range(50, 500, 100):
-        for y in range(50, 500, 100):
+    for x in (100, 250, 400):  # each call flies both agents: keep the search coarse
+        for y in (100, 250, 400):
             try:
                 scores[(0, x, y)] = disagreement(0, x, y)
             except ValueError:  # a BS inside a building

@@ -10,6 +10,7 @@
 - exercise: "Exercise 2 — choosing weights"
   marker: "MY_CA1_CHOICE = None"
   mode: line
+  tags: [raises-exception]  # at smoke (3 episodes) the check rightly refuses every choice
   notes: |
     Pool each Table 1 agent's episodes over seeds and take the one whose Wilson 95 % interval has the highest
     lower end. At smoke no agent passes honestly (3 episodes); run at quick. What the passing agents share:

@@ -4,7 +4,8 @@ One source: the student notebook in ``notebooks/`` (committed without solutions)
 notebook, ``course/solutions/<stem>.yml``: a list of exercises, each with the ``marker`` that
 finds its template cell, a ``mode`` — ``cell`` (replace the cell), ``line`` (replace the one line
 holding the marker) or ``function`` (replace the ``def`` the marker starts, up to the next
-unindented line) — the ``solution`` code and worked ``notes``. From these
+unindented line) — the ``solution`` code, worked ``notes`` and optional cell ``tags``
+(``raises-exception`` where a check rightly refuses the answer at ``smoke``). From these
 :func:`build_solution_notebook` writes ``course/_build/solutions/<stem>.ipynb`` (git-ignored with
 the rest of ``course/_build``): the student notebook with each template filled in and a "Worked
 solution" note before it. :func:`check_chapter_notebook` is the leak check of the student side: no
@@ -38,6 +39,7 @@ class Solution:
     mode: str
     solution: str
     notes: str = ""
+    tags: tuple[str, ...] = ()  # cell tags for the solution cell, e.g. "raises-exception"
 
 
 def solution_files() -> list[Path]:
@@ -58,7 +60,8 @@ def load_solutions(path: str | Path) -> list[Solution]:
             raise CourseError(f"{path.name}, entry {i}: missing {', '.join(missing)}")
         if row["mode"] not in MODES:
             raise CourseError(f"{path.name}, entry {i} ({row['exercise']}): mode must be one of {MODES}, got {row['mode']!r}")
-        out.append(Solution(row["exercise"], row["marker"], row["mode"], row["solution"].rstrip("\n"), row.get("notes", "")))
+        out.append(Solution(row["exercise"], row["marker"], row["mode"], row["solution"].rstrip("\n"), row.get("notes", ""),
+                            tuple(row.get("tags", ()))))
     return out
 
 
@@ -102,6 +105,8 @@ def build_solution_notebook(solutions_file: str | Path, out_dir: str | Path | No
     targets = [(_template_cell(nb, s, src.name), s) for s in sols]
     for i, s in sorted(targets, key=lambda t: -t[0]):  # from the end, so the indices stay valid
         nb.cells[i].source = _fill(nb.cells[i].source, s)
+        if s.tags:
+            nb.cells[i].metadata["tags"] = sorted(set(nb.cells[i].metadata.get("tags", [])) | set(s.tags))
         nb.cells.insert(i, new_markdown_cell(f"**Worked solution — {s.exercise}** *(instructor copy)*\n\n{s.notes}".rstrip()))
     nb.cells.insert(0, new_markdown_cell(
         "> **Instructor copy with worked solutions** — built by `python -m navlab.course solutions` from "

@@ -95,5 +95,3 @@ for _id, (_entry, _kwargs) in NAVLAB_ENV_IDS.items():
 from navlab.envs import aero as _aero  # noqa: E402,F401  (navlab/AeroForest-v0)
 from navlab.envs.aero import ch06 as _aero_ch06  # noqa: E402,F401  (navlab/SaferSACNav-v0)
 from navlab.envs import servo as _servo  # noqa: E402,F401  (navlab/RLIBVS-v0)
-
-from navlab.envs.aero import AeroForestEnv  # noqa: E402,F401  (ch02; registers navlab/AeroForest-v0)

@@ -274,6 +274,9 @@ def reactive_policy(obs: np.ndarray, env: AeroForestEnv) -> int:
 
 
 def model_policy(model: Any) -> Policy:
+    """The greedy policy of an SB3 model. Sets torch to one thread (the kit's rule): on a shared
+    2-core machine a second inference thread made each small forward pass ~30× slower."""
+    torch.set_num_threads(1)
     return lambda obs, env: int(model.predict(obs, deterministic=True)[0])
 
 
@@ -638,6 +641,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     """Agents (stored or trained), evaluation on fixed starts, scenes, Table 1, claims, figures."""
     from navlab.plotting import ch02 as P
 
+    torch.set_num_threads(1)
     budget = resolve_budget(budget)
     seeds = list(default_seeds(budget) if seeds is None else seeds)
     agents = get_agents(budget, seeds, progress)

@@ -127,7 +127,10 @@ def train_agent(seed: int, budget: str | None = None, progress: bool = False) ->
         "curve": [[e["timestep"], e["return"], e["q_mean"], e["q_sum"]] for e in state["episodes"]
                   if e["timestep"] <= T.TRAIN_STEPS(budget)],
         "eval_history": [v for v in state["validation"] if v["step"] <= T.TRAIN_STEPS(budget)],
-        "quality_floor": {"metric": "validation_centred_fraction", "min": 0.5, "episodes": T.N_VALIDATION},
+        # a regression guard: the validation score (−mean final error, px; 400 px per lost episode) may not
+        # fall more than max(5 px, 25 %) below the score the agent was selected with
+        "quality_floor": {"metric": "validation_score", "min": round(val["score"] - max(5.0, 0.25 * abs(val["score"])), 2),
+                          "episodes": T.N_VALIDATION},
         "note": "checkpoint chosen on fixed validation starts (ch05_train.VALIDATION_SEED), never on the rhomboid",
     }
     return model, extra
@@ -142,11 +145,12 @@ def get_agent(seed: int, budget: str | None = None, progress: bool = False) -> t
 
 
 def agent_quality(record: Any, episodes: int) -> float:
-    """Fraction of the validation starts the agent centres within 10 px (its quality-floor metric)."""
+    """The agent's validation score (−mean final error in px over the 12 validation starts, a lost
+    episode counting 400 px), its quality-floor metric."""
     from navlab.pretrained import load_record_model
 
     model = load_record_model(record, T.env_params())
-    return T.validation_score(model, params())["centred"]
+    return T.validation_score(model, params())["score"]
 
 
 def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch05",

@@ -148,3 +148,14 @@ def training_curves(histories: Mapping[str, Sequence["pd.DataFrame"]], title: st
     fig.suptitle(title or "training curves (pretrained agents' records), mean ± std over seeds", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def add_sinr_colorbar(fig, label: str = "SINR (dB)"):
+    """Add one colour bar for the SINR heat maps of a multi-panel figure (e.g. the
+    ``trajectories`` figure of :func:`navlab.experiments.ch03.run`, whose panels share the colour
+    scale of :func:`draw_scene`) if it has none yet. Returns ``fig``."""
+    images = [im for ax in fig.axes for im in ax.get_images()]
+    if images and not getattr(fig, "_navlab_sinr_colorbar", False):
+        fig.colorbar(images[0], ax=fig.axes, label=label, shrink=0.8)
+        fig._navlab_sinr_colorbar = True
+    return fig

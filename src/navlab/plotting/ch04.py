@@ -159,7 +159,8 @@ def success_rates(episodes: pd.DataFrame, names: Sequence[str] | None = None, ou
     ax = fig.subplots()
     x = np.arange(len(names))
     ax.bar(x, rate, color=[_style(nm)[1] for nm in names], alpha=0.7,
-           yerr=np.vstack([rate - ci[:, 0], ci[:, 1] - rate]), capsize=3, label="ours (Wilson 95 % interval)")
+           yerr=np.clip(np.vstack([rate - ci[:, 0], ci[:, 1] - rate]), 0.0, None),  # rounding can dip below 0
+           capsize=3, label="ours (Wilson 95 % interval)")
     if paper is not None:
         pv = [float(paper.get(nm, np.nan)) for nm in names]
         ax.scatter(x, pv, marker="_", s=300, color="black", zorder=5, label="paper")
