@@ -91,3 +91,14 @@ def test_same_seed_same_result(tmp_path):
     a = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "a", progress=False)[0].read_text())
     b = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "b", progress=False)[0].read_text())
     assert a["result"]["episodes"] == b["result"]["episodes"]
+
+
+def test_training_records_a_validation_curve():
+    """PPO agents keep a training curve on validation variations that are not the evaluation ones."""
+    model = ch04.train_agent("CA2", "C_1_3", 0, "smoke")
+    hist = model.navlab_eval_history
+    steps = [h[0] for h in hist]
+    assert steps == sorted(set(steps)) and steps[-1] == model.num_timesteps and len(hist) >= 2
+    assert all(0.0 <= h[1] <= 1.0 for h in hist)
+    val = set(range(ch04.VALIDATION_SEED, ch04.VALIDATION_SEED + 3000))
+    assert not val & set(ch04.eval_seeds("CA2", 200))

@@ -40,7 +40,9 @@ def test_higher_gain_tracks_tighter_but_rougher():
     lo, hi = s.iloc[0], s.iloc[1]
     assert hi.ex_std_px < lo.ex_std_px and hi.ey_std_px < lo.ey_std_px
     assert hi.smoothness_mps_per_step > lo.smoothness_mps_per_step
-    assert ch05.best_gain(s) == 3.0
+    assert ch05.best_gain(s, max_po=1e9) == 3.0
+    s.loc[1, "po_ex_pct"] = 50.0  # a λ that overshoots 50 % is not a tuned one
+    assert ch05.best_gain(s) == 0.5
 
 
 def test_classic_ibvs_static_convergence_is_exponential():
@@ -73,6 +75,7 @@ def _fake_rows(rl_std, cl_std, rl_mean=0.2, rl_ss=0.1):
 
 def _fake_sweep():
     return pd.DataFrame([{"gain": 0.75, "ex_std_px": 40.0, "ey_std_px": 40.0, "smoothness_mps_per_step": 0.01, "lost": 0,
+                          "po_ex_pct": 0.0, "po_ey_pct": 0.0,
                           "ex_std_values": [40.0, 40.1], "ey_std_values": [40.0, 40.1]}])
 
 

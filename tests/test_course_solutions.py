@@ -108,3 +108,12 @@ def test_tags_reach_the_solution_cell(tmp_path):
     nb = nbformat.read(str(path), as_version=4)
     cell = [c for c in nb.cells if c.cell_type == "code" and "MY_CA1_CHOICE = max(lower" in c.source]
     assert len(cell) == 1 and "raises-exception" in cell[0].metadata["tags"]
+
+
+def test_chapter_03_placement_solution_passes_its_check():
+    """The worked search of Exercise 3, run on the shipped agents (a few flights), finds an accepted placement."""
+    from navlab.exercises import ch03 as ex
+
+    code = _solutions("03_dqn_vs_a2c_connectivity")["Exercise 3"].solution
+    ns = _define(code, disagreement=ex.disagreement)
+    assert "correct" in ex.check_disagreement(ns["PLACEMENT"])

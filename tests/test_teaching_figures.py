@@ -80,3 +80,15 @@ def test_add_sinr_colorbar_once():
     add_sinr_colorbar(fig)
     add_sinr_colorbar(fig)
     assert len(fig.axes) == n + 1 and fig.axes[-1].get_ylabel() == "SINR (dB)"
+
+
+def test_ch03_goal_rates_carry_wilson_intervals():
+    from navlab.claims import wilson_interval
+    from navlab.experiments.ch03 import goal_rates
+
+    per_seed = pd.DataFrame({"start": ["[0, 0]"] * 3 + ["[70, 0]"] * 3, "algorithm": ["DQN"] * 6,
+                             "reached_goal": [True, True, True, True, False, False]})
+    t = goal_rates(per_seed).set_index("start")
+    assert t.loc["[0, 0]", "reached"] == 3 and t.loc["[70, 0]", "reached"] == 1
+    assert (t.loc["[0, 0]", "low"], t.loc["[0, 0]", "high"]) == pytest.approx(wilson_interval(3, 3))
+    assert t.loc["[0, 0]", "low"] < 0.5  # 3 of 3 seeds is not "always"

@@ -20,15 +20,16 @@
   marker: "PLACEMENT = None"
   mode: line
   notes: |
-    A coarse search over one BS's position; invalid placements (inside a building) raise ValueError and are
-    skipped. Look at the two paths at the best placement: typically the BS sits near one agent's path and
+    A coarse search over one BS's position near the start-0 path (BS 2 at x ≤ 150 m); invalid placements
+    (inside a building) raise ValueError and are skipped. On the shipped agents this search finds gaps far
+    above the 1 dB margin (tests/test_exercises_ch03.py checks such placements). Look at the two paths at the best placement: typically the BS sits near one agent's path and
     far from the other's, so only one of them flies through its ring of nulls or its strong signal.
   solution: |
     scores = {}
-    for x in (100, 250, 400):  # each call flies both agents: keep the search coarse
-        for y in (100, 250, 400):
+    for x in (90, 150):  # BS 2 moved next to the start-0 path; each call flies both agents, so stay coarse
+        for y in (270, 330, 390):
             try:
-                scores[(0, x, y)] = disagreement(0, x, y)
+                scores[(2, x, y)] = disagreement(2, x, y)
             except ValueError:  # a BS inside a building
                 pass
     PLACEMENT = max(scores, key=scores.get)

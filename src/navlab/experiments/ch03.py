@@ -680,3 +680,16 @@ def eval_histories(omega: Sequence[float] = DEFAULT_OMEGA) -> dict[str, list[pd.
             df.attrs["seed"] = r.seed
             out[_check_algorithm(r.algorithm)].append(df)
     return out
+
+
+def goal_rates(per_seed: pd.DataFrame) -> pd.DataFrame:
+    """Per start and algorithm: how many seeds' greedy flights reached the goal, with the Wilson 95 %
+    interval of that rate (``navlab.claims.fmt_rate``) — with 3 seeds, 3/3 still allows a true rate
+    near 44 %. ``per_seed`` is ``result.tables["metrics_per_seed"]`` (a boolean ``reached_goal``)."""
+    rows = []
+    for (start, algo), g in per_seed.groupby(["start", "algorithm"], sort=False):
+        k, n = int(g["reached_goal"].astype(bool).sum()), int(len(g))
+        lo, hi = C.wilson_interval(k, n)
+        rows.append({"start": start, "algorithm": algo, "reached": k, "flights": n,
+                     "rate (Wilson 95 %)": C.fmt_rate(k, n), "low": lo, "high": hi})
+    return pd.DataFrame(rows)

@@ -30,6 +30,7 @@ from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, reward_terms, sample_layout, scenario_config
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import OUTCOME_LABELS, OUTCOMES, outcome_rates, pet, theoretical_mean_velocity, ttc
+from navlab.agents.sb3.callbacks import BestCheckpointCallback
 from navlab.pretrained import agent_name, find_pretrained, list_pretrained, load_pretrained, save_pretrained
 from navlab.sweep import Sweep, SweepRun
 
@@ -40,6 +41,8 @@ SCENARIOS: tuple[str, ...] = ("CA1", "CA2", "CA3")
 DISTURBED_AGENT: dict[str, str] = {"CA1": "C_2_1", "CA2": "C_1_3", "CA3": "C_2_1"}
 #: evaluation variation k of scenario s is ``reset(seed=EVAL_SEED + 1000 * index(s) + k)``
 EVAL_SEED = 900_000
+#: validation variations for training curves: other seeds than the evaluation ones
+VALIDATION_SEED = 800_000
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,9 @@ class Ch04Config:
     curriculum_episodes: PerBudget = PerBudget(smoke=1, quick=40, full=150)
     d2_episodes: PerBudget = PerBudget(smoke=2, quick=60, full=400)
     eval_episodes: PerBudget = PerBudget(smoke=3, quick=200, full=200)
+    # training curve: success on validation_episodes fixed validation variations every eval_every steps
+    eval_every: PerBudget = PerBudget(smoke=512, quick=5_000, full=20_000)
+    validation_episodes: PerBudget = PerBudget(smoke=2, quick=10, full=20)
     allocation: str = "direct"  # training speed; the paper allows direct thruster commands
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
@@ -112,8 +118,19 @@ def train_agent(scenario: str, agent: str, seed: int, budget: str | None = None,
     env = USVEnv(env_params(scenario, agent), curriculum_episodes=CONFIG.curriculum_episodes(budget))
     seed_everything(seed, env)
     model = build_ppo(env, seed)
-    model.learn(CONFIG.train_steps(budget), progress_bar=False)
+    curve = BestCheckpointCallback(lambda m: validation_score(m, scenario, agent, budget), CONFIG.eval_every(budget),
+                                   restore_best=False)  # records the training curve; the final weights are kept
+    model.learn(CONFIG.train_steps(budget), progress_bar=False, callback=curve)
+    model.navlab_eval_history = curve.history
     return model
+
+
+def validation_score(model: Any, scenario: str, agent: str, budget: str) -> tuple[float, float]:
+    """(success rate, mean return) on the scenario's fixed *validation* variations (not the evaluation ones)."""
+    n = CONFIG.validation_episodes(budget)
+    seeds = [VALIDATION_SEED + 1000 * SCENARIOS.index(scenario) + k for k in range(n)]
+    ep = evaluate(model, scenario, reward_for(agent), n, seeds=seeds)
+    return float((ep["outcome"] == "target_reached").mean()), float(ep["return"].mean())
 
 
 def train_with_reward(reward: RewardConfig, scenario: str = "CA1", seed: int = 0, budget: str | None = None) -> Any:
@@ -151,10 +168,11 @@ def eval_seeds(scenario: str, n_episodes: int) -> list[int]:
 
 def evaluate(model: Any, scenario: str, reward: RewardConfig, n_episodes: int, disturbance: bool = False,
              allocation: str | None = None, keep_paths: int = 0, progress: bool = False,
-             batch: int = 50) -> pd.DataFrame:
+             batch: int = 50, seeds: Sequence[int] | None = None) -> pd.DataFrame:
     """Run ``n_episodes`` fixed evaluation variations with the deterministic policy.
 
     Episodes run in batches of ``batch`` envs so the policy is queried once per step for all.
+    ``seeds`` replaces the scenario's evaluation variations (training curves use validation ones).
     ``allocation`` must be the one the agent was trained with (the action means thruster forces
     with ``"direct"`` and a wrench with ``"slsqp"``); default: ``CONFIG.allocation``.
 
@@ -169,7 +187,9 @@ def evaluate(model: Any, scenario: str, reward: RewardConfig, n_episodes: int, d
 
     params = USVParams(scenario=scenario, reward=reward, allocation=allocation or CONFIG.allocation,
                        disturbance=disturbance)
-    seeds = eval_seeds(scenario, n_episodes)
+    seeds = list(seeds) if seeds is not None else eval_seeds(scenario, n_episodes)
+    if len(seeds) != n_episodes:
+        raise ValueError(f"evaluate: {len(seeds)} seeds given for {n_episodes} episodes")
     rows: list[dict] = []
     records: list[dict] = []
     bar = tqdm(total=n_episodes, desc=f"evaluate {scenario}", disable=not progress, leave=False)
@@ -272,7 +292,9 @@ def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str
         t0 = time.perf_counter()
         model = train_agent(scenario, agent, seed, budget)
         extra = {"train_seconds": round(time.perf_counter() - t0, 1), "train_steps": CONFIG.train_steps(budget),
-                 "curriculum_episodes": CONFIG.curriculum_episodes(budget), "ppo": asdict(CONFIG.ppo)}
+                 "curriculum_episodes": CONFIG.curriculum_episodes(budget), "ppo": asdict(CONFIG.ppo),
+                 # (timestep, validation success rate, mean return): the PPO training curve
+                 "eval_history": model.__dict__.pop("navlab_eval_history", [])}
         extra["quality_floor"] = quality_floor(_success(model, scenario, agent, False))
         written.append(save_pretrained(model, CHAPTER, name, command=command, seed=seed, budget=budget,
                                        env_params=env_params(scenario, agent).as_dict(), extra=extra,

@@ -280,10 +280,18 @@ SWEEP = Sweep(runs=_sweep_runs, run_one=sweep_lambda_one,
               summarise=lambda results: pd.DataFrame(results))
 
 
-def best_gain(sweep: pd.DataFrame) -> float:
-    """The λ with the lowest mean error std over both axes (no lost runs)."""
+MAX_TUNED_PO = 10.0
+"""A tuned classic IBVS may overshoot at most this much (% on both axes); without the limit the lowest error
+std always goes to the largest λ of the grid, with PO above 100 %."""
+
+
+def best_gain(sweep: pd.DataFrame, max_po: float = MAX_TUNED_PO) -> float:
+    """The λ with the lowest mean error std over both axes among runs that lost nothing and overshoot at
+    most ``max_po`` % on both axes (the lowest-std λ overall if none qualifies)."""
     ok = sweep[sweep.lost == 0]
-    return float(ok.loc[(ok.ex_std_px + ok.ey_std_px).idxmin(), "gain"])
+    tuned = ok[(ok.po_ex_pct.fillna(0) <= max_po) & (ok.po_ey_pct.fillna(0) <= max_po)]
+    pool = tuned if len(tuned) else ok
+    return float(pool.loc[(pool.ex_std_px + pool.ey_std_px).idxmin(), "gain"])
 
 
 # ------------------------------------------------------------------------------------------ static convergence
@@ -413,9 +421,10 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
         best = sweep[sweep.gain == g].iloc[0]
         dec = C.combine({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
                                        higher_is_better=False) for ax in "xy"}, what="axes")
-        out.append(C.claim(f"RL's error std is below the best-tuned classic IBVS on our simulator (λ = {g:g})",
-                           "not in the paper (λ = 0.75 was tuned for Gazebo)",
-                           f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px", dec))
+        out.append(C.claim(f"RL's error std is below the best-tuned classic IBVS on our simulator (λ = {g:g}, "
+                           f"PO ≤ {MAX_TUNED_PO:g} %)", "not in the paper (λ = 0.75 was tuned for Gazebo)",
+                           f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px, PO {best.po_ex_pct:.1f} / "
+                           f"{best.po_ey_pct:.1f} %, roughness {best.smoothness_mps_per_step:.4f} m/s per step", dec))
         dec = C.combine({ax: C.below(rl[f"e{ax}_mean_px"].abs(), 1.0, name=f"|mean e_{ax}| px") for ax in "xy"}, what="axes")
         out.append(C.claim("RL's mean error is under 1 px", "Table 5: -0.4 / -0.9 px",
                            f"x {C.fmt_spread(rl.ex_mean_px)}, y {C.fmt_spread(rl.ey_mean_px)} px", dec))

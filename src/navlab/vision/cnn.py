@@ -102,7 +102,7 @@ def train_cnn(spec: CNNSpec, x_train: np.ndarray, y_train: np.ndarray, x_val: np
             loss = loss_fn(model(xt[idx]), yt[idx])
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += loss.item() * len(idx)
         model.eval()
         with torch.no_grad():
             val = float(loss_fn(model(xv), yv))

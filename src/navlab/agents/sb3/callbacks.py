@@ -50,17 +50,19 @@ class BestCheckpointCallback(BaseCallback):
         score_fn: ``score_fn(model) -> tuple`` of numbers, compared lexicographically (higher is
             better), e.g. ``(starts that reach the goal, mean return)``.
         every: score every so many timesteps (and once more at the end).
+        restore_best: ``False`` only records the history (the final weights are kept, as a study
+            that does no checkpoint selection trains).
 
     Attributes:
         history: ``[(timestep, *score), ...]`` — one entry per evaluation.
         best_score: the best score seen.
     """
 
-    def __init__(self, score_fn: Callable[[Any], Score], every: int):
+    def __init__(self, score_fn: Callable[[Any], Score], every: int, restore_best: bool = True):
         super().__init__()
         if every < 1:
             raise ValueError(f"every must be at least 1 timestep, got {every}")
-        self.score_fn, self.every = score_fn, int(every)
+        self.score_fn, self.every, self.restore_best = score_fn, int(every), restore_best
         self.history: list[tuple[float, ...]] = []
         self.best_score: Score | None = None
         self._best_state: dict | None = None
@@ -68,10 +70,15 @@ class BestCheckpointCallback(BaseCallback):
 
     def _evaluate(self) -> None:
         score = tuple(float(x) for x in self.score_fn(self.model))
+        if self.history and self.history[-1][0] == self.num_timesteps:
+            # the end-of-training score at the step of the last evaluation: the policy has been
+            # updated since (an on-policy update follows the rollout), so the newer score replaces it
+            self.history.pop()
         self.history.append((int(self.num_timesteps), *score))
         if self.best_score is None or score > self.best_score:
             self.best_score = score
-            self._best_state = copy.deepcopy(self.model.policy.state_dict())
+            if self.restore_best:
+                self._best_state = copy.deepcopy(self.model.policy.state_dict())
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self._last_eval >= self.every:
