@@ -60,6 +60,8 @@ def test_combine():
     assert C.combine([y, n]).holds == "partly"
     assert C.combine([y, u]).holds == "partly"
     assert C.combine([n, u]).holds == "undetermined"
+    p = C.Decision("partly", "rule: a; 4")
+    assert C.combine([p, p]).holds == "partly" and C.combine([p, n]).holds == "partly"
     assert "start A: yes" in C.combine({"start A": y, "start B": n}).evidence
 
 

@@ -23,7 +23,7 @@ binomial confidence interval, is never a ``yes``:
   spreads (the thesis's "similar distances").
 * :func:`rate_at_least` tests one success rate against a level with its Wilson interval.
 * :func:`combine` joins the decisions of a claim made over several cases (maps, starts):
-  all ``yes`` → ``yes``; all ``no`` → ``no``; some ``yes`` → ``partly``; else ``undetermined``.
+  all ``yes`` → ``yes``; all ``no`` → ``no``; some ``yes`` or ``partly`` → ``partly``; else ``undetermined``.
 """
 
 from __future__ import annotations
@@ -212,7 +212,8 @@ def rate_at_least(successes: int, n: int, level: float, *, name: str = "success 
 def combine(decisions: Sequence[Decision] | Mapping[str, Decision], *, what: str = "cases") -> Decision:
     """Join the decisions of one claim over several cases (maps, starts, scenarios).
 
-    All ``yes`` → ``yes``; all ``no`` → ``no``; at least one ``yes`` → ``partly``; else ``undetermined``.
+    All ``yes`` → ``yes``; all ``no`` → ``no``; at least one ``yes`` or ``partly`` → ``partly``; else
+    ``undetermined``.
     A mapping labels each case in the evidence.
     """
     items = list(decisions.items()) if isinstance(decisions, Mapping) else [(str(i), d) for i, d in enumerate(decisions)]
@@ -224,11 +225,12 @@ def combine(decisions: Sequence[Decision] | Mapping[str, Decision], *, what: str
         holds = "yes"
     elif verdicts.count("no") == len(verdicts):
         holds = "no"
-    elif n_yes:
+    elif n_yes or "partly" in verdicts:
         holds = "partly"
     else:
         holds = "undetermined"
-    head = f"rule: all {what} yes -> yes, all no -> no, some yes -> partly; {n_yes}/{len(items)} {what} yes"
+    head = (f"rule: all {what} yes -> yes, all no -> no, some yes or partly -> partly; "
+            f"{n_yes}/{len(items)} {what} yes")
     body = " | ".join(f"{label}: {d.holds} ({d.evidence.split('; ', 1)[-1]})" for label, d in items)
     return Decision(holds, f"{head}; {body}")
 

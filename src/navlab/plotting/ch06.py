@@ -81,7 +81,8 @@ def sr_bars(summary: pd.DataFrame, methods: Sequence[str], paper: pd.DataFrame |
             r = row.iloc[0]
             x = i + (j - (len(methods) - 1) / 2) * w
             ax.bar(x, r["SR"], w * 0.9, color=list(COLORS.values())[j % 3], label=m if i == 0 else None)
-            ax.errorbar(x, r["SR"], yerr=[[r["SR"] - r["SR_low"]], [r["SR_high"] - r["SR"]]], color="k", capsize=2)
+            ax.errorbar(x, r["SR"], yerr=[[max(r["SR"] - r["SR_low"], 0.0)], [max(r["SR_high"] - r["SR"], 0.0)]],
+                        color="k", capsize=2)
             if paper is not None:
                 p = paper[(paper["method"] == m) & (paper["map"] == mp)]
                 if len(p) and np.isfinite(p.iloc[0]["SR"]):

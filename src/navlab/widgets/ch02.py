@@ -78,6 +78,7 @@ def panel(budget: str = "quick", start: int = 0):  # pragma: no cover - needs a 
     state = FlyByHand(budget, start)
     image = W.Image(format="png")
     label = W.Label()
+    out = W.Output()  # callbacks run inside it, so an error shows in the notebook, not only in the log
 
     def redraw() -> None:
         buf = io.BytesIO()
@@ -86,7 +87,16 @@ def panel(budget: str = "quick", start: int = 0):  # pragma: no cover - needs a 
         label.value = state.text()
 
     def on_click(action: int):
-        return lambda _b: (state.press(action), redraw())
+        def press(_b) -> None:
+            with out:
+                state.press(action)
+                redraw()
+        return press
+
+    def on_restart(_b) -> None:
+        with out:
+            state.restart()
+            redraw()
 
     buttons = []
     for a in range(state.env.action_space.n):
@@ -95,6 +105,6 @@ def panel(budget: str = "quick", start: int = 0):  # pragma: no cover - needs a 
         buttons.append(b)
     grid = W.GridBox(buttons, layout=W.Layout(grid_template_columns="repeat(5, 84px)"))
     restart = W.Button(description="restart", button_style="warning")
-    restart.on_click(lambda _b: (state.restart(), redraw()))
+    restart.on_click(on_restart)
     redraw()
-    return W.VBox([W.HBox([grid, restart]), label, image])
+    return W.VBox([W.HBox([grid, restart]), label, image, out]).add_class("navlab-panel")

@@ -55,6 +55,7 @@ def on_drag(vehicle_x: float, vehicle_y: float, target_x: float = 0.0, target_y:
 def drag_panel():  # pragma: no cover - ipywidgets wiring
     import ipywidgets as W
     import matplotlib.pyplot as plt
+    from IPython.display import display
 
     out = W.Output()
     sl = {k: W.FloatSlider(value=v, min=-1.5, max=1.5, step=0.05, description=k) for k, v in
@@ -65,12 +66,13 @@ def drag_panel():  # pragma: no cover - ipywidgets wiring
         with out:
             out.clear_output(wait=True)
             fig = on_drag(**{k: s.value for k, s in sl.items()}, gain=gain.value)
-            plt.show(fig)
+            display(fig)
+            plt.close(fig)
 
     for s in [*sl.values(), gain]:
         s.observe(redraw, names="value")
     redraw()
-    return W.VBox([W.HBox(list(sl.values())[:2]), W.HBox(list(sl.values())[2:]), gain, out])
+    return W.VBox([W.HBox(list(sl.values())[:2]), W.HBox(list(sl.values())[2:]), gain, out]).add_class("navlab-panel")
 
 
 def gain_response(gain: float, noise_seeds: int = 2) -> dict[str, float]:

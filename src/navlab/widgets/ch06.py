@@ -79,15 +79,15 @@ def aasp_panel() -> Any:  # pragma: no cover - ipywidgets wiring
     label = W.Label()
 
     def update(*_):
-        fig, text = on_obstacle_move(d.value, lat.value, th.value)
-        label.value = text
-        with out:
+        with out:  # inside the Output, so an error shows in the notebook
+            fig, text = on_obstacle_move(d.value, lat.value, th.value)
+            label.value = text
             out.clear_output(wait=True)
             display(fig)
     for w in (d, lat, th):
         w.observe(update, names="value")
     update()
-    return W.VBox([W.HBox([d, lat, th]), label, out])
+    return W.VBox([W.HBox([d, lat, th]), label, out]).add_class("navlab-panel")  # found by tests/browser
 
 
 def reward_breakdown(alphas: Sequence[float] = Ch06Params().alphas, *, d_obs: float = 4.0, progress_m: float = 2.0,
