@@ -117,7 +117,7 @@ def greater(a: Iterable[float], b: Iterable[float], *, names: Sequence[str] = ("
     mb, sb, nb = mean_std(b_)
     word = "higher" if higher_is_better else "lower"
     rule = (f"rule: {names[0]} {word} than {names[1]} beyond the spread over seeds "
-            "(mean ± std ranges must not overlap; at least 2 seeds each)")
+            "(mean ± std ranges must not overlap, at least 2 seeds each)")
     nums = f"{names[0]} {fmt.format(ma)} ± {fmt.format(sa)} (n={na}), {names[1]} {fmt.format(mb)} ± {fmt.format(sb)} (n={nb})"
     if na < 2 or nb < 2:
         return Decision("undetermined", f"{rule}; {nums}: fewer than 2 seeds, one seed decides nothing")

@@ -13,7 +13,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 
 class OutputPathError(ValueError):
@@ -74,6 +74,23 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def atomic_save(save: Callable[[str], None], path: str | Path, suffix: str) -> Path:
+    """Write ``path`` atomically with a saver that insists on a file name ending in ``suffix``.
+
+    SB3's ``model.save`` appends ``.zip`` (and ``save_replay_buffer`` ``.pkl``) to a name without
+    that suffix, so the saver writes to a temporary name with it, which then takes ``path``'s place.
+    """
+    with atomic_path(path) as tmp:
+        named = tmp.with_suffix(suffix)
+        try:
+            save(str(named))
+            os.replace(named, tmp)
+        finally:
+            if named.exists():
+                named.unlink()
+    return Path(path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from navlab.budget import BUDGETS
-from navlab.fileio import atomic_path, atomic_write_text, to_jsonable
+from navlab.fileio import atomic_save, atomic_write_text, to_jsonable
 from navlab.paths import REPO_ROOT, data_path
 
 SOURCES = ("user", "shipped")
@@ -249,15 +249,7 @@ def save_pretrained(
         "env_params": _normalise(dict(env_params)),
         "extra": _normalise(dict(extra or {})),
     }
-    with atomic_path(path) as tmp:
-        # SB3 appends ".zip" to a name without that suffix: save under it, then take its place
-        tmp_zip = tmp.with_suffix(".zip")
-        try:
-            model.save(str(tmp_zip), exclude=["replay_buffer", "rollout_buffer"])
-            os.replace(tmp_zip, tmp)
-        finally:
-            if tmp_zip.exists():
-                tmp_zip.unlink()
+    atomic_save(lambda name: model.save(name, exclude=["replay_buffer", "rollout_buffer"]), path, ".zip")
     atomic_write_text(path.with_suffix(".json"), json.dumps(record, indent=2, sort_keys=True) + "\n")
     return path
 

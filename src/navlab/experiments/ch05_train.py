@@ -28,7 +28,7 @@ import numpy as np
 
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.servo import ServoEnv, ServoParams, rollout_tracking
-from navlab.fileio import atomic_path, atomic_write_text
+from navlab.fileio import atomic_save, atomic_write_text
 from navlab.paths import REPO_ROOT
 
 __all__ = ["TRAIN_STEPS", "EVAL_EVERY", "VALIDATION_SEED", "validation_starts", "validation_score", "run_dir",
@@ -109,24 +109,9 @@ def _locked(folder: Path) -> Iterator[None]:
 
 
 def _save_model(model: Any, path: Path, replay: bool = False) -> None:
-    with atomic_path(path) as tmp:
-        tmp_zip = tmp.with_suffix(".zip")
-        try:
-            model.save(str(tmp_zip), exclude=["replay_buffer", "rollout_buffer"])
-            os.replace(tmp_zip, tmp)
-        finally:
-            if tmp_zip.exists():
-                tmp_zip.unlink()
+    atomic_save(lambda name: model.save(name, exclude=["replay_buffer", "rollout_buffer"]), path, ".zip")
     if replay:
-        rpath = path.with_name(path.stem + "_replay.pkl")
-        with atomic_path(rpath) as tmp:
-            tmp_pkl = tmp.with_suffix(".pkl")
-            try:
-                model.save_replay_buffer(str(tmp_pkl))
-                os.replace(tmp_pkl, tmp)
-            finally:
-                if tmp_pkl.exists():
-                    tmp_pkl.unlink()
+        atomic_save(model.save_replay_buffer, path.with_name(path.stem + "_replay.pkl"), ".pkl")
 
 
 def selection(state: dict[str, Any], budget: str) -> dict[str, Any]:
