@@ -12,22 +12,21 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import steps_per_second  # noqa: E402
+
 
 def env_rate(env: gym.Env, steps: int) -> float:
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(env.action_space.sample())
-        if term or trunc:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
+    """Env steps per second with random actions: the benchmarks' shared measure (one repeat here)."""
+    return steps_per_second(env, steps, repeats=1)
 
 
 def allocator_call_time(calls: int) -> float:
