@@ -2,10 +2,12 @@
 
     python benchmarks/bench_ch04.py [--steps 5000] [--ppo-steps 8192]
 
-Prints: env steps/s of USVEnv (CA1) with SLSQP allocation and with allocation off (direct
-thruster commands) beside CartPole-v1; the allocator's time per call; PPO training steps/s on CA1
-(allocation off) beside PPO on CartPole-v1 with the same hyperparameters; and their ratios.
-Target of issue 4: PPO on CA1 within 2x of PPO on CartPole per step.
+Prints: env steps/s of USVEnv (CA1) with the QP allocation (the chapter's default: the paper's
+force/moment action), with SLSQP (the paper's solver) and with allocation off (direct thruster
+commands) beside CartPole-v1; each allocator's time per call; PPO training steps/s on CA1 (QP
+allocation) with SB3's PPO defaults (the reproduction setting) and with the kit's earlier tuning,
+beside PPO on CartPole-v1 with SB3's defaults; their ratios; and the CPU-minutes one quick / full
+agent costs at that rate. Target of issue 4: PPO on CA1 within 2x of PPO on CartPole per step.
 """
 
 from __future__ import annotations
@@ -29,11 +31,12 @@ def env_rate(env: gym.Env, steps: int) -> float:
     return steps_per_second(env, steps, repeats=1)
 
 
-def allocator_call_time(calls: int) -> float:
+def allocator_call_time(calls: int, solver: str = "slsqp") -> float:
     from navlab.envs.usv import ThrustAllocator
+    from navlab.envs.usv.allocation import QPAllocator
 
     rng = np.random.default_rng(0)
-    alloc = ThrustAllocator()
+    alloc = ThrustAllocator() if solver == "slsqp" else QPAllocator()
     tau = np.zeros(3)
     t0 = time.perf_counter()
     for _ in range(calls):
@@ -42,10 +45,10 @@ def allocator_call_time(calls: int) -> float:
     return (time.perf_counter() - t0) / calls
 
 
-def ppo_rate(env: gym.Env, steps: int) -> float:
+def ppo_rate(env: gym.Env, steps: int, ppo: str = "sb3_defaults") -> float:
     from navlab.experiments.ch04 import build_ppo
 
-    model = build_ppo(env, seed=0)
+    model = build_ppo(env, seed=0, ppo=ppo)
     t0 = time.perf_counter()
     model.learn(steps)
     return steps / (time.perf_counter() - t0)
@@ -60,21 +63,28 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, torch threads 1")
+    qp = env_rate(USVEnv(USVParams(scenario="CA1", allocation="qp")), args.steps)
     direct = env_rate(USVEnv(USVParams(scenario="CA1", allocation="direct")), args.steps)
     slsqp = env_rate(USVEnv(USVParams(scenario="CA1", allocation="slsqp")), max(args.steps // 5, 200))
     cart = env_rate(gym.make("CartPole-v1"), args.steps * 4)
     per_call = allocator_call_time(500)
+    per_call_qp = allocator_call_time(500, "qp")
+    print(f"env steps/s  CA1 QP allocation (default): {qp:10.0f}")
     print(f"env steps/s  CA1 allocation off (direct): {direct:10.0f}")
     print(f"env steps/s  CA1 SLSQP allocation:        {slsqp:10.0f}")
     print(f"env steps/s  CartPole-v1:                 {cart:10.0f}")
-    print(f"SLSQP allocator: {per_call * 1e3:.3f} ms per call")
-    print(f"ratio CartPole / CA1-direct env steps: {cart / direct:.1f}x;  CA1-direct / CA1-SLSQP: {direct / slsqp:.1f}x")
-    ppo_ca1 = ppo_rate(USVEnv(USVParams(scenario="CA1", allocation="direct")), args.ppo_steps)
+    print(f"allocator per call: SLSQP {per_call * 1e3:.3f} ms, QP {per_call_qp * 1e3:.3f} ms")
+    print(f"ratio CartPole / CA1-QP env steps: {cart / qp:.1f}x;  CA1-QP / CA1-SLSQP: {qp / slsqp:.1f}x")
+    ppo_ca1 = ppo_rate(USVEnv(USVParams(scenario="CA1", allocation="qp")), args.ppo_steps)
+    ppo_tuned = ppo_rate(USVEnv(USVParams(scenario="CA1", allocation="qp")), args.ppo_steps, "tuned")
     ppo_cart = ppo_rate(gym.make("CartPole-v1"), args.ppo_steps)
-    print(f"PPO train steps/s  CA1 (allocation off): {ppo_ca1:8.0f}")
-    print(f"PPO train steps/s  CartPole-v1:          {ppo_cart:8.0f}")
+    print(f"PPO train steps/s  CA1 (QP, SB3 defaults):   {ppo_ca1:8.0f}")
+    print(f"PPO train steps/s  CA1 (QP, tuned setting):  {ppo_tuned:8.0f}")
+    print(f"PPO train steps/s  CartPole-v1 (SB3 defaults): {ppo_cart:6.0f}")
     ratio = ppo_cart / ppo_ca1
     print(f"ratio PPO CartPole / PPO CA1: {ratio:.2f}x  (target <= 2x: {'met' if ratio <= 2 else 'NOT met'})")
+    print(f"training only, at this rate: quick agent (40 000 steps) {40_000 / ppo_ca1 / 60:.1f} min, "
+          f"full agent (240 000 steps) {240_000 / ppo_ca1 / 60:.1f} min")
 
 
 if __name__ == "__main__":

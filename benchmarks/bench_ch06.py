@@ -1,6 +1,7 @@
 """Chapter 06 speed figures, all measured in this run (one torch thread).
 
     python benchmarks/bench_ch06.py [--steps 600] [--warmup 200]
+    python benchmarks/bench_ch06.py --full-agent [--steps 400] [--warmup 300]   # paper-scale time estimate
 
 Prints, in the same process and run:
 
@@ -9,6 +10,12 @@ Prints, in the same process and run:
 * SB3 SAC training steps/s (after ``--warmup`` random steps, one gradient step per env step) on Pendulum-v1,
   plain SB3 SAC on the ch06 env (quick config, base action box) and SaferSAC (FPER + AASP) on the same env;
 * the ratios SaferSAC / SAC(ch06) and SaferSAC / SAC(Pendulum).
+
+``--full-agent`` instead times a short piece of the paper-scale training loop (``CONFIG("full")``: map scale 1.0,
+256×256 nets, batch 256, buffer 200k) for SaferSAC, SAC and TD3 on the advanced level: ``--warmup`` random steps
+(env + perception, no updates), then ``--steps`` steps with one gradient step each, then deterministic evaluation
+steps on Map 2. It prints each rate and the estimate for one 220k-step agent (3 × 10k random steps + 190k update
+steps + 30 evaluation tasks on each of three maps, ≤ 400 steps each) and for the full set of 33 agents.
 """
 
 from __future__ import annotations
@@ -38,12 +45,64 @@ def train_rate(model, steps: int, warmup: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def full_agent_estimate(steps: int, warmup: int, eval_steps: int = 300) -> None:
+    """Time the paper-scale training loop briefly and extrapolate to one 220k-step agent and the full set."""
+    from navlab.experiments import ch06 as exp
+
+    cfg = exp.CONFIG("full")
+    n_random = len(cfg.stage_steps) * cfg.random_steps
+    n_update = sum(cfg.stage_steps) - n_random
+    per_agent: dict[str, dict[str, tuple[float, float]]] = {"wall": {}, "cpu": {}}
+    for name in ("safersac", "sac", "td3"):
+        spec = exp.AGENTS[name]
+        env = exp.make_env(spec, cfg, "advanced")
+        model = exp.build_model(spec, env, cfg, 0)
+        model.learning_starts = warmup
+
+        def timed(fn, n):  # (wall rate, CPU rate): the CPU rate is what one free core would give
+            w, c = time.perf_counter(), time.process_time()
+            fn()
+            return n / (time.perf_counter() - w), n / max(time.process_time() - c, 1e-9)
+        r_random = timed(lambda: model.learn(warmup), warmup)
+        r_update = timed(lambda: model.learn(steps, reset_num_timesteps=False), steps)
+        ev = exp.make_env(spec, cfg, "map2")
+        state = {"obs": ev.reset(seed=exp.EVAL_SEED)[0]}
+
+        def fly():
+            for _ in range(eval_steps):
+                state["obs"], _, term, trunc, _ = ev.step(model.predict(state["obs"], deterministic=True)[0])
+                if term or trunc:
+                    state["obs"] = ev.reset()[0]
+        r_eval = timed(fly, eval_steps)
+        maps = 3 if name in exp.TABLE1_AGENTS else 1
+        for j, kind in enumerate(("wall", "cpu")):
+            train_s = n_random / r_random[j] + n_update / r_update[j]
+            eval_s = cfg.eval_episodes * cfg.max_steps / r_eval[j]  # one map, upper bound: every task to max_steps
+            per_agent[kind][name] = (train_s, eval_s)
+            print(f"{name:9s} full config ({kind:4s}): random {r_random[j]:7.1f} steps/s, updates {r_update[j]:6.1f} "
+                  f"steps/s, eval {r_eval[j]:6.1f} steps/s -> one agent {train_s / 3600:.2f} h training "
+                  f"+ <= {maps * eval_s / 60:.1f} min evaluation ({maps} map{'s' if maps > 1 else ''})")
+    # the full set: 3 seeds of SaferSAC, SAC, TD3 (3 maps each) and of the 8 ablation/θ agents (SaferSAC variants, Map 2)
+    for kind, agents in per_agent.items():
+        table1 = sum(t + 3 * e for t, e in agents.values())
+        variant = sum(agents["safersac"])
+        total = 3 * (table1 + 8 * variant)
+        print(f"full set from {kind} rates (11 agents x 3 seeds): {total / 3600:.1f} h in one process; "
+              f"about {total / 7200:.1f} h with --n-jobs 2 on 2 otherwise idle cores")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--warmup", type=int, default=200)
+    ap.add_argument("--full-agent", action="store_true", help="time the paper-scale loop and estimate one agent")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.full_agent:
+        print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, torch threads 1, "
+              f"load average {' '.join(f'{x:.2f}' for x in __import__('os').getloadavg())}")
+        full_agent_estimate(args.steps, args.warmup)
+        return
     from stable_baselines3 import SAC
 
     from navlab.envs.aero.ch06 import Ch06Params, SaferSACNavEnv

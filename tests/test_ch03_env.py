@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from navlab.envs.connectivity_city import (ACTIONS_TABLE_4_1, GOAL, START_POINTS, CityConfig,
-                                           ConnectivityCity, default_scene)
+                                           ConnectivityCity, default_scene, loiter_vs_enter, release1_scene)
 from navlab.envs.radio import BaseStation, Building, RadioParams, Scene, sinr_db
 
 
@@ -44,8 +44,8 @@ def test_discrete_actions_follow_table_4_1():
         assert move / 30.0 == pytest.approx(np.array([dx, dy]) / math.hypot(dx, dy))
 
 
-def test_continuous_same_reach_and_heading():
-    env = ConnectivityCity("continuous", start=2)
+def test_continuous_heading_option_same_reach_and_heading():
+    env = ConnectivityCity("continuous", start=2, config=CityConfig(continuous_action="heading"))
     for a in ([0.1, 0.1], [1.0, 0.0], [-0.3, 0.9], [1.0, 1.0]):
         env.reset(seed=0)
         p0 = env.pos.copy()
@@ -55,18 +55,45 @@ def test_continuous_same_reach_and_heading():
         assert math.atan2(move[1], move[0]) == pytest.approx(math.atan2(a[1], a[0]))
 
 
-def test_reward_is_eq6_progress_plus_sinr():
-    env = ConnectivityCity("discrete", start=2, omega=(0.7, 0.3))
+def test_continuous_default_is_the_thesis_displacement_capped_at_30_m():
+    env = ConnectivityCity("continuous", start=2)
+    assert env.config.continuous_action == "displacement"
+    for a, want in (([0.1, 0.1], [3.0, 3.0]), ([1.0, 0.0], [30.0, 0.0]), ([-0.3, 0.9], [-9.0, 27.0]),
+                    ([1.0, 1.0], [30 / math.sqrt(2), 30 / math.sqrt(2)]), ([0.0, 0.0], [0.0, 0.0])):
+        env.reset(seed=0)
+        p0 = env.pos.copy()
+        _, _, _, _, info = env.step(np.array(a, dtype=np.float32))
+        assert env.pos - p0 == pytest.approx(np.array(want), abs=1e-5)
+        assert info["distance_flown"] == pytest.approx(math.hypot(*want), abs=1e-5)
+
+
+@pytest.mark.parametrize("variant", ["shifted", "literal"])
+def test_reward_is_eq6_progress_plus_sinr(variant):
+    env = ConnectivityCity("discrete", start=2, omega=(0.7, 0.3), config=CityConfig(sinr_reward=variant))
     env.reset(seed=0)
     p0 = env.pos.copy()
     _, r, _, _, info = env.step(1)  # north
     d0, d1 = np.linalg.norm(p0 - env.goal), np.linalg.norm(env.pos - env.goal)
-    s = np.clip(sinr_db(np.array([[*env.pos, 100.0]]), env.scene)[0] / 70.0, 0, 1)
-    assert r == pytest.approx(0.7 * (d0 - d1) / 30.0 + 0.3 * (s - 1.0))
-    assert info["sinr_db"] == pytest.approx(float(sinr_db(np.array([[*env.pos, 100.0]]), env.scene)[0]))
-    # moving away from the goal gives negative progress
+    sinr = float(sinr_db(np.array([[*env.pos, 100.0]]), env.scene)[0])
+    s = np.clip(sinr / 35.0, 0, 1)  # the degree convention's range, [0, 35] dB
+    assert 0 < s < 1
+    assert r == pytest.approx(0.7 * (d0 - d1) / 30.0 + 0.3 * (s - 1.0 if variant == "shifted" else s))
+    assert info["sinr_db"] == pytest.approx(sinr, abs=1e-9)
+    # moving away from the goal gives less
     _, r2, *_ = env.step(6)  # south
-    assert r2 < 0
+    assert r2 < r
+
+
+def test_literal_eq6_pays_for_loitering_and_the_shifted_default_does_not():
+    # next to the goal in good signal (s = 0.7), γ = 0.9 of Tables 5.2/5.3
+    lit = loiter_vs_enter(0.7, (0.5, 0.5), 0.9, "literal")
+    assert not lit["enter_is_best"] and lit["circle"] > lit["enter"] and lit["hover"] > lit["enter"]
+    for s in (0.0, 0.3, 0.7, 1.0):
+        assert loiter_vs_enter(s, (0.5, 0.5), 0.9, "shifted")["enter_is_best"]
+    # the arithmetic by hand: literal enter = 0.5 + 0.35; hover = 0.35 / 0.1
+    assert lit["enter"] == pytest.approx(0.85) and lit["hover"] == pytest.approx(3.5)
+    with pytest.raises(ValueError, match="sinr_reward"):
+        loiter_vs_enter(0.5, sinr_reward="half")
 
 
 def test_building_collision_penalty_and_stay():
@@ -89,19 +116,73 @@ def test_building_collision_penalty_and_stay():
 def test_episode_ends_at_goal_out_of_area_and_step_limit():
     env = ConnectivityCity("continuous", start=2)
     env.reset(seed=0)
-    _, r, term, _, _ = env.step(np.array([0.0, -1.0], dtype=np.float32))  # south: leaves the area
-    assert term and r == env.config.out_of_area_penalty
+    _, r, term, trunc, info = env.step(np.array([0.0, -1.0], dtype=np.float32))  # south: leaves the area
+    # the episode ends, with Eq. 6 at the point reached and no extra penalty (the thesis adds none)
+    s = min(max(info["sinr_db"] / 35.0, 0.0), 1.0)
+    assert term and not trunc and env.config.out_of_area_penalty == 0.0 and not info["reached_goal"]
+    assert r == pytest.approx(0.5 * (math.dist((200, 0), GOAL) - math.dist((200, -30), GOAL)) / 30 + 0.5 * (s - 1))
+    old = ConnectivityCity("continuous", start=2, config=CityConfig.release1())
+    old.reset(seed=0)
+    _, r_old, term, trunc, _ = old.step(np.array([0.0, -1.0], dtype=np.float32))
+    assert term and not trunc and r_old < r - 9.0  # release 1's −10 is an option
     env.reset(seed=0)
     term = False
-    while not term:  # fly straight at the goal from [200, 0]: no building on the way
+    while not term:  # fly straight at the goal from [200, 0]: no tall building on the way
         d = env.goal - env.pos
         _, r, term, trunc, info = env.step(d.astype(np.float32) / np.abs(d).max())
         assert not trunc
-    assert info["reached_goal"] and np.linalg.norm(env.pos - env.goal) <= 50
+    assert info["reached_goal"] and abs(env.pos[0] - 250) <= 50 and abs(env.pos[1] - 500) <= 50
     env = ConnectivityCity("discrete", start=2, config=CityConfig(max_steps=3))
     env.reset(seed=0)
     out = [env.step(3) for _ in range(3)]  # west along the bottom edge... stays inside
     assert out[-1][3] and not out[-1][2]
+
+
+def test_goal_box_admits_the_thesis_distances_and_the_disc_does_not():
+    """Table 5.5: DQN from [70, 0] flew 472.2 m; the box (±50 m) is within reach, the disc is not."""
+    from navlab.papers import table
+
+    env = ConnectivityCity("discrete")
+    disc = ConnectivityCity("discrete", config=CityConfig(goal_shape="disc"))
+    assert env.in_goal(200.0, 450.0) and env.in_goal(300.0, 500.0) and not disc.in_goal(200.0, 450.0)
+    for start, name in zip(START_POINTS, ("table5_4", "table5_5", "table5_6")):
+        t = table("connectivity_thesis", name)
+        shortest_flight = float(t["flight_distance_m"].min())
+        to_box = math.dist(start, (min(max(start[0], 200.0), 300.0), 450.0))
+        to_disc = math.dist(start, GOAL) - 50.0
+        assert to_box <= shortest_flight
+        if start == (70.0, 0.0):
+            assert to_disc > shortest_flight == 472.2
+
+
+def test_towers_stand_off_the_direct_routes():
+    """No building taller than the UAV crosses a straight line from a start to the goal region;
+    in release 1's city two did."""
+    def crossings(scene):
+        env = ConnectivityCity("discrete", scene=scene)
+        n = 0
+        for sx, sy in START_POINTS:
+            for gx in np.linspace(200, 300, 11):
+                for gy in np.linspace(450, 500, 6):
+                    n += env._collides(sx, sy, gx, gy)
+        return n
+    assert crossings(default_scene()) == 0
+    assert crossings(release1_scene()) > 0
+
+
+def test_start_jitter_and_free_starts():
+    env = ConnectivityCity("discrete", config=CityConfig(start_jitter_m=20.0))
+    xs = [env.reset(seed=s)[1]["position"] for s in range(30)]
+    assert all(p[1] == 0.0 for p in xs)
+    assert any(min(abs(p[0] - s[0]) for s in START_POINTS) > 1.0 for p in xs)
+    assert all(min(abs(p[0] - s[0]) for s in START_POINTS) <= 20.0 for p in xs)
+    free = ConnectivityCity("discrete", start=(15.0, 0.0))
+    assert free.reset(seed=0)[1]["position"].tolist() == [15.0, 0.0]
+    assert free.reset(seed=0, options={"start": 1})[1]["position"].tolist() == [70.0, 0.0]
+    with pytest.raises(ValueError, match="outside"):
+        ConnectivityCity(start=(600.0, 0.0))
+    with pytest.raises(ValueError, match="inside a building"):
+        ConnectivityCity(start=(60.0, 420.0))
 
 
 def test_state_layout_and_normalisation():
@@ -113,7 +194,7 @@ def test_state_layout_and_normalisation():
     assert obs[4:9] == pytest.approx([(b0.x - b0.width / 2) / 500, (b0.x + b0.width / 2) / 500,
                                       (b0.y - b0.depth / 2) / 500, (b0.y + b0.depth / 2) / 500,
                                       b0.height / 150], abs=1e-6)
-    assert obs[-1] == pytest.approx(np.clip(info["sinr_db"] / 70, 0, 1), abs=1e-6)
+    assert obs[-1] == pytest.approx(np.clip(info["sinr_db"] / 35, 0, 1), abs=1e-6)
 
 
 def test_random_start_is_seeded():
@@ -140,7 +221,7 @@ def test_bad_inputs_are_clear():
     with pytest.raises(ValueError, match="unknown start point"):
         ConnectivityCity(start=5)
     with pytest.raises(ValueError, match="unknown start point"):
-        ConnectivityCity(start=(10, 10))
+        ConnectivityCity(start=(10, 10, 10))
     with pytest.raises(ValueError, match="valid starts"):
         ConnectivityCity(start="north")
     with pytest.raises(ValueError, match=r"omega1 .* \(0, 1\]"):
@@ -148,7 +229,7 @@ def test_bad_inputs_are_clear():
     with pytest.raises(ValueError, match=r"omega2 .* \[0, 1\]"):
         ConnectivityCity(omega=(0.5, 1.5))
     with pytest.raises(ValueError, match="overlaps building"):
-        default_scene().with_base_stations([(110, 200), (420, 110), (330, 440)])
+        default_scene().with_base_stations([(60, 420), (420, 110), (330, 440)])
     with pytest.raises(ValueError, match="action_mode"):
         ConnectivityCity("hybrid")
     env = ConnectivityCity("discrete")
@@ -182,6 +263,8 @@ def test_bad_actions_are_refused_before_anything_moves():
     ({"collision_penalty": float("nan")}, "collision_penalty"),
     ({"out_of_area_penalty": float("inf")}, "out_of_area_penalty"),
     ({"sinr_lo_db": float("nan")}, "sinr_lo_db"), ({"sinr_hi_db": -5.0}, "sinr_hi_db"),
+    ({"sinr_reward": "half"}, "sinr_reward"), ({"goal_shape": "ring"}, "goal_shape"),
+    ({"continuous_action": "polar"}, "continuous_action"), ({"start_jitter_m": -1.0}, "start_jitter_m"),
     ({"omega1": float("nan")}, "omega1"), ({"omega2": float("nan")}, "omega2"),
 ])
 def test_city_config_is_validated_by_field(kwargs, field):

@@ -34,6 +34,34 @@ def test_full_budget_uses_tables_5_2_and_5_3():
             m.exploration_fraction, m.target_update_interval) == (1e-4, 0.9, 1_000_000, 32, 5000, 0.2, 10_000)
     m = ch03.build_model("A2C", ch03.make_env("A2C"), "full", 0)
     assert (m.learning_rate, m.gamma, m.ent_coef) == (7e-4, 0.9, 1e-4)
+    # what Table 5.2 leaves out is SB3's default at full: one env, n_steps 5, log_std_init 0
+    import stable_baselines3 as sb3
+
+    ref = sb3.A2C("MlpPolicy", ch03.make_env("A2C"), device="cpu")
+    assert (m.n_envs, m.n_steps, m.gae_lambda) == (1, ref.n_steps, ref.gae_lambda)
+    assert float(m.policy.log_std.detach()[0]) == float(ref.policy.log_std.detach()[0]) == 0.0
+
+
+@pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
+def test_dqn_and_a2c_get_the_same_env_steps_at_every_budget(budget):
+    assert ch03.CONFIG.dqn_steps(budget) == ch03.CONFIG.a2c_steps(budget) == ch03.CONFIG.steps(budget)
+
+
+def test_best_checkpoint_is_chosen_on_validation_starts_not_evaluation_starts(monkeypatch):
+    assert not set(ch03.VALIDATION_STARTS) & set(START_POINTS)
+    # inside the training starts' jitter
+    for v in ch03.VALIDATION_STARTS:
+        assert min(abs(v[0] - s[0]) for s in START_POINTS) <= ch03.CONFIG.train_start_jitter_m and v[1] == 0
+    seen = []
+    real_fly = ch03.fly
+
+    def spy(model, algorithm, start, *a, **k):
+        seen.append(tuple(start) if not isinstance(start, int) else start)
+        return real_fly(model, algorithm, start, *a, **k)
+
+    monkeypatch.setattr(ch03, "fly", spy)
+    ch03.train_agent("DQN", "smoke", 0, timesteps=400)
+    assert seen and set(seen) == set(ch03.VALIDATION_STARTS)
 
 
 def test_radio_defaults_are_table_4_2():
@@ -177,3 +205,14 @@ def test_training_is_reproducible():
 def test_experiment_is_registered():
     exp = get("ch03")
     assert exp.train is ch03.train and exp.default_seeds("quick") == [0, 1, 2]
+
+
+def test_reward_variant_flights_train_in_the_variant_and_report_each_start():
+    flights = ch03.reward_variant_flights("A2C", "smoke", 0, sinr_reward="literal")
+    assert [f["start"] for f in flights] == list(ch03.START_LABELS)
+    for f in flights:
+        assert f["steps"] >= 1 and np.isfinite(f["return"]) and len(f["end"]) == 2
+        if f["truncated"]:  # only the 60-step limit truncates
+            assert f["steps"] == 60 and not f["reached_goal"]
+    with pytest.raises(ValueError, match="sinr_reward"):
+        ch03.reward_variant_flights("A2C", "smoke", 0, sinr_reward="half")

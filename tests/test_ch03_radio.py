@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from navlab.envs.connectivity_city import default_scene
-from navlab.envs.radio import (BaseStation, Building, RadioParams, Scene, heatmap, radio_map,
-                               segment_hits_boxes, sinr_db)
+from navlab.envs.radio import (BaseStation, Building, RadioParams, Scene, gain_convention_evidence, heatmap,
+                               los_ceiling_db, prepare, radio_map, segment_hits_boxes, sinr_db, sinr_point)
 
 
 # ---------------------------------------------------------------- a plain, loop-based reference
@@ -23,8 +23,8 @@ def _seg_hits_box_scalar(p, q, box, n=2000):
 
 def _scalar_sinr_db(point, scene: Scene) -> tuple[float, int]:
     r = scene.radio
-    th = math.radians(r.beamwidth_deg)
-    eta = 16 * math.pi / th**2
+    th = math.radians(r.beamwidth_deg)  # the annulus (Eqs. 3-4) is geometry: radians
+    eta = 16 * math.pi / (th if r.gain_theta_unit == "rad" else r.beamwidth_deg) ** 2
     c = 10 ** (r.near_field_db / 10)
     powers, phis, dhs, xs, azs = [], [], [], [], []
     for b in scene.base_stations:
@@ -71,10 +71,11 @@ def _scene_many_bs() -> Scene:
                                 BaseStation(40, 40), BaseStation(70, 70), BaseStation(470, 250)))
 
 
-@pytest.mark.parametrize("sector", [True, False])
-def test_vectorised_matches_scalar(sector):
+@pytest.mark.parametrize("sector, unit", [(True, "deg"), (False, "deg"), (True, "rad")])
+def test_vectorised_matches_scalar(sector, unit):
     base = _scene_many_bs()
-    scene = Scene(base.buildings, base.base_stations, radio=RadioParams(interference_sector=sector))
+    scene = Scene(base.buildings, base.base_stations,
+                  radio=RadioParams(interference_sector=sector, gain_theta_unit=unit))
     rng = np.random.default_rng(3)
     pts = np.column_stack([rng.uniform(0, 500, 80), rng.uniform(0, 500, 80), np.full(80, 100.0)])
     got, serving = sinr_db(pts, scene, return_serving=True)
@@ -165,3 +166,77 @@ def test_bad_input_errors():
         Scene(buildings=(), base_stations=(BaseStation(600, 90),))
     with pytest.raises(ValueError, match="beamwidth"):
         RadioParams(beamwidth_deg=0)
+
+
+# ---------------------------------------------------------------- the batched and the per-point paths
+@pytest.mark.parametrize("which", ["default", "many_bs", "no_sector_rad"])
+def test_batched_path_equals_the_per_point_path(which):
+    base = default_scene() if which == "default" else _scene_many_bs()
+    radio = RadioParams(interference_sector=False, gain_theta_unit="rad") if which == "no_sector_rad" else RadioParams()
+    scene = Scene(base.buildings, base.base_stations, radio=radio)
+    rng = np.random.default_rng(11)
+    n = 3000
+    pts = np.column_stack([rng.uniform(-50, 550, n), rng.uniform(-50, 550, n), rng.uniform(25, 160, n)])
+    # include points at the UAV altitude on a lattice (the env's case) and right above a BS
+    pts[:200, 2] = 100.0
+    pts[0] = (60.0, 330.0, 100.0)
+    batched, serving = sinr_db(pts, scene, return_serving=True)
+    prep = prepare(scene)
+    per_point = [prep.sinr_point(*p) for p in pts.tolist()]
+    assert np.max(np.abs(batched - np.array([v for v, _ in per_point]))) <= 1e-9
+    assert (serving == np.array([j for _, j in per_point])).all()
+    assert sinr_point(*pts[5], scene)[0] == pytest.approx(batched[5], abs=1e-9)
+    # chunking does not change anything
+    assert np.array_equal(radio_map(pts, scene, chunk=257).sinr_db, batched)
+
+
+def test_the_default_gain_convention_is_theta_in_degrees():
+    r = RadioParams()
+    assert r.gain_theta_unit == "deg"
+    assert r.uav_gain == pytest.approx(16 * math.pi / 45**2)
+    assert RadioParams(gain_theta_unit="rad").uav_gain == pytest.approx(16 * math.pi / (math.pi / 4) ** 2)
+
+
+def _ceiling_by_elevation_scan(radio: RadioParams, dh: float = 80.0, n: int = 400_000) -> float:
+    """Independent of los_ceiling_db: scan the elevation angle, with d = Δγ / sin φ, in plain math."""
+    eta = 16 * math.pi / (math.radians(radio.beamwidth_deg) if radio.gain_theta_unit == "rad" else radio.beamwidth_deg) ** 2
+    c = 10 ** (radio.near_field_db / 10)
+    best = -math.inf
+    for i in range(1, n):
+        phi = 0.5 * math.pi * i / n
+        u = math.sin(phi)
+        kappa = math.sin(radio.bs_elements * math.pi / 2 * u) ** 2 / math.sin(math.pi / 2 * u) ** 2 / radio.bs_elements
+        snr = radio.tx_power_w * eta * kappa * c * (dh / u) ** (-radio.los_exponent) / radio.noise_w
+        best = max(best, snr)
+    return 10 * math.log10(best)
+
+
+def test_los_ceiling_against_an_independent_scan_and_the_issue_numbers():
+    deg, x_deg = los_ceiling_db(RadioParams(gain_theta_unit="deg"))
+    rad, x_rad = los_ceiling_db(RadioParams(gain_theta_unit="rad"))
+    assert deg == pytest.approx(_ceiling_by_elevation_scan(RadioParams(gain_theta_unit="deg")), abs=1e-3)
+    assert rad == pytest.approx(_ceiling_by_elevation_scan(RadioParams(gain_theta_unit="rad")), abs=1e-3)
+    assert deg == pytest.approx(32.5, abs=0.05) and rad == pytest.approx(67.7, abs=0.05)
+    assert rad - deg == pytest.approx(20 * math.log10(180 / math.pi), abs=1e-9)  # (45 / (π/4))² in dB
+    assert x_deg == pytest.approx(x_rad) and 30 < x_deg < 60  # the main lobe near the BS
+    # the radio model itself never beats the ceiling, and comes within 0.1 dB of it in LoS
+    lone = Scene(buildings=(), base_stations=(BaseStation(250, 250),))
+    xs = np.linspace(0.5, 245, 5000)
+    got = sinr_db(np.column_stack([250 + xs, np.full_like(xs, 250.0), np.full_like(xs, 100.0)]), lone)
+    assert got.max() <= deg + 1e-9 and got.max() > deg - 0.1
+
+
+def test_the_thesis_values_reject_the_radians_and_the_40_dbm_readings():
+    from navlab.papers import table
+
+    best = [float(v) for name in ("table5_4", "table5_5", "table5_6")
+            for v in table("connectivity_thesis", name)["best_sinr_db"]]
+    assert max(best) == 28.65
+    rows = {r["reading"]: r for r in gain_convention_evidence(best)}
+    assert [r["consistent"] for r in rows.values()] == [True, False, False, False]
+    deg = rows["θ in degrees, ρ = 40 W (reproduction default)"]
+    assert 0 < deg["gap_db"] < 5  # 32.5 dB: just above 28.65 dB
+    assert rows["θ in radians, ρ = 40 W"]["gap_db"] > 35  # 67.7 dB: 39 dB above anything reported
+    assert rows["θ in degrees, ρ = 40 dBm = 10 W"]["gap_db"] < 0  # 26.5 dB: below 28.65 dB, impossible
+    with pytest.raises(ValueError, match="at least one"):
+        gain_convention_evidence([])

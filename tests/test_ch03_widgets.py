@@ -26,7 +26,7 @@ def test_scene_with_bs_moves_one_and_validates():
     assert (s.base_stations[1].x, s.base_stations[1].y) == (250, 250)
     assert s.base_stations[0] == default_scene().base_stations[0]
     with pytest.raises(ValueError, match="overlaps building 0"):
-        w.scene_with_bs(0, 110, 200)
+        w.scene_with_bs(0, 60, 420)
     with pytest.raises(ValueError, match="bs_index"):
         w.scene_with_bs(7, 10, 10)
 
@@ -51,16 +51,16 @@ def test_fly_pretrained_and_panel_figure():
 
 
 def test_omega_setting_changes_the_policy():
-    # the shipped policies at ω2 = 0 and ω2 = 0.8 are different agents, flying different paths
+    # the shipped policies at ω2 = 0 and ω2 = 0.7 are different agents, flying different paths
     a = w.fly_pretrained(0.0, 0)
-    b = w.fly_pretrained(0.8, 0)
+    b = w.fly_pretrained(0.7, 0)
     assert any(not np.array_equal(x["path"], y["path"]) for x, y in zip(a, b))
 
 
 def test_fly_pretrained_flies_in_the_given_city():
     """The same policies in a city with BS 2 moved next to their path: the SINR they see changes."""
     default = w.fly_pretrained(0.5, 0)
-    moved = w.fly_pretrained(0.5, 0, w.scene_with_bs(2, 90, 390))
+    moved = w.fly_pretrained(0.5, 0, w.scene_with_bs(2, 90, 300))
     for a, b in zip(default, moved):
         assert a["algorithm"] == b["algorithm"]
         assert abs(a["avg_sinr_db"] - b["avg_sinr_db"]) > 0.5

@@ -12,7 +12,7 @@ from navlab.envs.usv.env import HullParams
 
 
 @pytest.mark.parametrize("scenario", ["CA1", "CA2", "CA3"])
-@pytest.mark.parametrize("allocation,disturbance", [("direct", False), ("slsqp", True)])
+@pytest.mark.parametrize("allocation,disturbance", [("qp", False), ("direct", False), ("slsqp", True)])
 def test_check_env(scenario, allocation, disturbance):
     env = gym.make(f"navlab/USV-{scenario}-v0", allocation=allocation, disturbance=disturbance,
                    render_mode="rgb_array")
@@ -220,3 +220,38 @@ def test_valid_usv_params_keep_their_values():
     p = USVParams(scenario="CA3", tau_max=[300, 200, 100], n_substeps=np.int64(4), disturbance=np.bool_(True))
     assert p.tau_max == (300.0, 200.0, 100.0) and p.n_substeps == 4 and p.disturbance is True
     assert p.as_dict()["tau_max"] == [300.0, 200.0, 100.0] and p.as_dict()["disturbance_params"] is not None
+
+
+# ----------------------------------------------------------------------------- chi_T at rest (issue 12)
+def _course_reward_bow_on(tc_full_speed: float, action: np.ndarray, steps: int = 100) -> tuple[float, float]:
+    """Sum of R_TC over ``steps`` steps from rest with the bow on the target (CA1, no obstacles), and
+    the final speed."""
+    env = USVEnv(USVParams(scenario="CA1", reward=RewardConfig(gamma_tc=0.1, tc_full_speed=tc_full_speed)))
+    env.reset(seed=0, options={"with_obstacles": False})
+    to_target = env.target - np.array(env.hull.position)
+    env.hull.angle = float(np.arctan2(to_target[1], to_target[0]))
+    env.hull.velocity, env.hull.angular_velocity = (0.0, 0.0), 0.0
+    total = 0.0
+    for _ in range(steps):
+        _, _, term, trunc, info = env.step(action)
+        total += info["reward_terms"].target_course
+        assert not (term or trunc)
+    return total, env.speed()
+
+
+def test_a_still_vessel_bow_on_earns_no_course_reward():
+    """Issue 12: at rest chi_T fell back to the heading, so sitting still bow-on earned gamma_TC per step."""
+    still, speed = _course_reward_bow_on(0.2, np.zeros(3))
+    assert speed < 1e-9 and still == 0.0
+    old, _ = _course_reward_bow_on(0.0, np.zeros(3))  # the old behaviour is still selectable
+    assert old == pytest.approx(100 * 0.1)
+
+
+def test_a_moving_vessel_still_earns_the_course_reward():
+    """Ahead at the target (X = 200 N, > 0.2 m/s after the first second): Eq. 10 in full, gamma_TC a step."""
+    moving, speed = _course_reward_bow_on(0.2, np.array([0.5, 0.0, 0.0]), steps=30)
+    assert speed > 1.0
+    unscaled, _ = _course_reward_bow_on(0.0, np.array([0.5, 0.0, 0.0]), steps=30)
+    assert moving == pytest.approx(unscaled) == pytest.approx(30 * 0.1, rel=1e-3)
+    creeping, speed = _course_reward_bow_on(0.2, np.array([0.02, 0.0, 0.0]), steps=30)  # X = 8 N: ~0.15 m/s
+    assert 0.05 < speed < 0.2 and 0.2 * 30 * 0.1 < creeping < speed / 0.2 * 30 * 0.1 + 1e-9

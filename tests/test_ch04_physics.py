@@ -64,7 +64,7 @@ def test_table_a1_defaults():
 
 
 def test_full_ahead_reaches_the_damping_speed_and_goes_straight():
-    env = USVEnv(USVParams(scenario="CA2"))
+    env = USVEnv(USVParams(scenario="CA2", allocation="direct"))
     env.reset(seed=0, options={"with_obstacles": False})
     heading = env.hull.angle
     for _ in range(80):
@@ -77,7 +77,7 @@ def test_full_ahead_reaches_the_damping_speed_and_goes_straight():
 
 
 def test_differential_thrust_turns_to_port():
-    env = USVEnv(USVParams(scenario="CA2"))
+    env = USVEnv(USVParams(scenario="CA2", allocation="direct"))
     env.reset(seed=0, options={"with_obstacles": False})
     a0 = env.hull.angle
     for _ in range(5):
@@ -101,12 +101,44 @@ def test_pymunk_detects_a_collision_with_a_buoy():
     env.buoy_pos = np.vstack([env.buoy_pos, ahead])
     outcome = None
     for _ in range(30):
-        _, r, term, trunc, info = env.step(np.array([1.0, 1.0, 0.0]))
+        _, r, term, trunc, info = env.step(np.array([1.0, 0.0, 0.0]))  # default "qp": pure surge ahead
         if term or trunc:
             outcome = info["outcome"]
             break
     assert outcome == "collision"
     assert r <= -20 + 1e-9  # Eq. 12 failure penalty (plus the negative OA term)
+
+
+@pytest.mark.parametrize("alloc", ["qp", "slsqp"])
+def test_wrench_surge_reaches_its_damping_speed_and_goes_straight(alloc):
+    """Eq. 2 action [1, 0, 0] = X of tau_max[0] = 400 N: 400 = 51.3 u + 72.4 u^2 gives u = 2.02 m/s."""
+    env = USVEnv(USVParams(scenario="CA2", allocation=alloc))
+    env.reset(seed=0, options={"with_obstacles": False})
+    heading = env.hull.angle
+    for _ in range(60):
+        _, _, _, _, info = env.step(np.array([1.0, 0.0, 0.0]))
+    v = np.array(env.hull.velocity)
+    assert np.hypot(*v) == pytest.approx(2.02, abs=0.03)
+    assert abs((np.arctan2(v[1], v[0]) - heading + np.pi) % (2 * np.pi) - np.pi) < 0.02
+    np.testing.assert_allclose(env.last_thrust, [400.0, 0.0, 0.0], atol=0.5)
+
+
+@pytest.mark.parametrize("alloc", ["qp", "slsqp"])
+def test_wrench_yaw_moment_turns_to_port_and_sway_moves_sideways(alloc):
+    env = USVEnv(USVParams(scenario="CA2", allocation=alloc))
+    env.reset(seed=0, options={"with_obstacles": False})
+    a0 = env.hull.angle
+    for _ in range(5):
+        env.step(np.array([0.0, 0.0, 0.5]))  # N = +200 N m: counter-clockwise (to port)
+    assert env.hull.angle > a0 + 0.1
+    env = USVEnv(USVParams(scenario="CA2", allocation=alloc))
+    env.reset(seed=0, options={"with_obstacles": False})
+    for _ in range(30):
+        env.step(np.array([0.0, 0.6, 0.0]))  # Y = +150 N: to port, no turn
+    v = np.array(env.hull.velocity)
+    c, s = np.cos(env.hull.angle), np.sin(env.hull.angle)
+    assert -s * v[0] + c * v[1] > 0.5  # body-frame sway speed
+    assert abs(env.hull.angle - a0) < 0.05
 
 
 def test_slsqp_env_moves_like_direct_for_pure_surge():

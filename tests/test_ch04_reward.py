@@ -56,7 +56,7 @@ def test_larger_beta_penalises_from_further_away():
     assert far < near < 0
 
 
-@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf"])
+@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf", "tc_full_speed"])
 def test_negative_weight_is_rejected_by_name(field):
     with pytest.raises(RewardConfigError, match=field):
         RewardConfig(**{field: -0.1})
@@ -68,7 +68,8 @@ def test_beta_must_be_positive(beta):
         RewardConfig(beta=beta)
 
 
-@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "beta", "gamma_te", "gamma_tf"])
+@pytest.mark.parametrize("field", ["gamma_oa", "gamma_tc", "delta", "beta", "gamma_te", "gamma_tf",
+                                   "tc_full_speed"])
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), "1.0", None])
 def test_non_finite_or_non_numeric_weight_rejected_by_name(field, value):
     with pytest.raises(RewardConfigError, match=f"{field}.*finite"):
@@ -98,3 +99,26 @@ def test_paper_table1_matches_the_code():
     for _, row in t1.iterrows():
         c = RewardConfig.from_name(row["name"])
         assert (c.gamma_oa, c.gamma_tc, c.beta, c.delta) == (row.gamma_oa, row.gamma_tc, row.beta, row.delta)
+
+
+def test_course_reward_scales_with_speed_below_tc_full_speed():
+    """chi_T at rest (issue 12): R_TC * min(1, U / tc_full_speed); 0 at rest, Eq. 10 at U >= tc_full_speed."""
+    cfg = RewardConfig(gamma_tc=0.1, tc_full_speed=0.2)
+    assert cfg.tc_full_speed == RewardConfig().tc_full_speed == 0.2  # the default
+    full = 0.1 * np.exp(5 * ((np.cos(0.3) + 1) / 2 - 1))
+    speeds = np.array([0.0, 0.05, 0.1, 0.2, 0.5, 2.0])
+    r = reward_terms(np.full(6, 0.3), [], cfg, speed=speeds).target_course
+    np.testing.assert_allclose(r, full * np.array([0.0, 0.25, 0.5, 1.0, 1.0, 1.0]))
+    assert reward_terms(0.3, [], cfg).target_course == pytest.approx(full)  # speed=None: Eq. 10 as written
+    old = RewardConfig(gamma_tc=0.1, tc_full_speed=0.0)  # the old behaviour: no scaling
+    assert reward_terms(0.3, [], old, speed=0.0).target_course == pytest.approx(full)
+    # the other terms do not depend on the speed
+    t = reward_terms(0.3, [10.0], cfg, outcome="collision", speed=0.0)
+    assert t.obstacle_avoidance == reward_terms(0.3, [10.0], cfg).obstacle_avoidance and t.terminal == -20
+    assert RewardConfig.from_name("C_1_3").tc_full_speed == 0.2 and "tc_full_speed" in cfg.as_dict()
+
+
+@pytest.mark.parametrize("speed", [-0.1, float("nan"), float("inf")])
+def test_bad_speed_is_rejected(speed):
+    with pytest.raises(ValueError, match="speed"):
+        reward_terms(0.0, [], RewardConfig(), speed=speed)

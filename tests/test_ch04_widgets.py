@@ -87,7 +87,7 @@ def test_registry_finds_ch04():
     from navlab.experiments.base import get
 
     exp = get("ch04")
-    assert exp.train is not None and exp.default_seeds("quick") == [0]
+    assert exp.train is not None and exp.sweep is not None and exp.default_seeds("quick")[0] == 0
 
 
 def test_plots_handle_empty_and_full_data():
@@ -119,3 +119,25 @@ def test_episode_readout_shows_the_trade_off_of_the_weights():
     assert (ro["sum_R_OA"] <= 0).all() and (ro["sum_R_TC"] > 0).all()
     with pytest.raises((RewardConfigError, ValueError)):
         episode_readout(-1.0, 0.05, 5.0, 25.0)
+
+
+def test_training_curves_plot_mean_and_spread_over_seeds():
+    import pandas as pd
+
+    from navlab.plotting import ch04 as plots
+
+    rows = [{"name": n, "seed": s, "timestep": t, "success": min(1.0, t / 40_000 + 0.1 * s), "return": float(t)}
+            for n in ("C_1_1", "C_3_1") for s in (0, 1, 2) for t in (5_000, 20_000, 40_000)]
+    fig = plots.training_curves(pd.DataFrame(rows))
+    ax1, _, ax3 = fig.axes[:3]
+    line = ax1.get_lines()[0]
+    assert list(line.get_xdata()) == [5_000, 20_000, 40_000]
+    # the line is the mean over the three seeds, in percent, and the band is drawn
+    assert line.get_ydata()[0] == pytest.approx(100 * (0.125 + 0.225 + 0.325) / 3)
+    assert len(ax1.collections) == 1 and len(ax3.collections) == 1
+    assert "n=3" in ax1.get_legend().get_texts()[0].get_text()
+    one = plots.training_curves(pd.DataFrame([r for r in rows if r["seed"] == 0]))
+    assert len(one.axes[0].collections) == 0  # one seed: no spread to draw
+    plots.training_curves(pd.DataFrame(columns=["name", "seed", "timestep", "success", "return"]))
+    with pytest.raises(ValueError, match="metric"):
+        plots.training_curves(pd.DataFrame(rows), metric="loss")

@@ -69,3 +69,66 @@ def test_critic_target_check_rejects_online_networks_and_missing_done(model):
         X.check_critic_target(online, model)
     with pytest.raises(AssertionError):
         X.check_critic_target(no_done, model)
+
+
+def _reveals(msg, values, inputs=()):
+    """The formats in which ``msg`` prints any of ``values`` (the expected answer); empty: none. Values equal
+    to ± an input (the point's x, y given to the student anyway) are not counted."""
+    out = []
+    for v in np.ravel(values):
+        if abs(v) < 1e-9 or abs(abs(v) - 1) < 1e-9:  # 0 and ±1 are everywhere (indices, "1/Z"); they say nothing
+            continue
+        if any(abs(abs(v) - abs(x)) < 1e-6 for x in inputs):
+            continue
+        out += [f for f in {f"{v:.2f}", f"{v:.3f}", f"{v:.4f}", repr(round(float(v), 4))} if f in msg]
+    return out
+
+
+@pytest.mark.parametrize("slip", ["sign_vz", "swap_rot", "no_depth"])
+def test_interaction_row_check_does_not_print_the_rows(slip):
+    def wrong(x, y, z):
+        L = _rows(x, y, z).copy()
+        if slip == "sign_vz":
+            L[:, 2] *= -1
+        elif slip == "swap_rot":
+            L[:, [3, 4]] = L[:, [4, 3]]
+        else:
+            L[:, :3] *= z
+        return L
+
+    with pytest.raises(AssertionError) as info:
+        X.check_interaction_row(wrong)
+    msg = str(info.value)
+    rng = np.random.default_rng(0)  # case 0 of the check: the point it failed on
+    P = np.array([rng.uniform(-1, 1), rng.uniform(-0.8, 0.8), rng.uniform(0.5, 3.0)])
+    assert msg.startswith("case 0:")
+    assert _reveals(msg, X.projection_fd_rows(P), inputs=(P[0] / P[2], P[1] / P[2], P[2])) == [], msg
+    if slip == "sign_vz":
+        assert "L_x[v_z] wrong sign" in msg and "L_y[v_z] wrong sign" in msg
+
+
+def test_critic_target_check_names_what_is_wrong_without_the_targets(model):
+    def online(model, rewards, next_obs, dones):
+        with torch.no_grad():
+            s = torch.as_tensor(next_obs)
+            q = model.critic(s, model.actor(s))[0].numpy().ravel()
+        return rewards + model.gamma * (1 - dones) * q
+
+    def no_done(model, rewards, next_obs, dones):
+        return _right(model, rewards, next_obs, np.zeros_like(dones))
+
+    def reward_only(model, rewards, next_obs, dones):  # no bootstrap at all
+        return np.asarray(rewards, float)
+
+    batch = X.fixed_batch(model)
+    want = _right(model, batch["rewards"], batch["next_obs"], batch["dones"])
+    assert batch["dones"].any() and not batch["dones"].all()
+    for wrong, says in ((online, "non-terminal"), (no_done, "terminal transitions"), (reward_only, "non-terminal")):
+        with pytest.raises(AssertionError) as info:
+            X.check_critic_target(wrong, model)
+        msg = str(info.value)
+        assert says in msg
+        assert _reveals(msg, want) == [], msg
+    with pytest.raises(AssertionError) as info:
+        X.check_critic_target(no_done, model)
+    assert "non-terminal" not in str(info.value)  # only the terminal rows are off

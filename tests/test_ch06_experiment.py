@@ -30,6 +30,7 @@ def test_without_agents_every_claim_is_undetermined(tiny):
     assert "navlab train ch06" in res.claims["evidence"].iloc[0]
     t1 = res.tables["table1_vs_paper"]
     assert {"YOPO", "EGO-Planner"} <= set(t1["method"])  # paper-only rows kept
+    assert list(t1["method"][:5]) == ["SaferSAC", "YOPO", "EGO-Planner", "SAC", "TD3"]  # the paper's row order
     assert len(res.extra["missing"]) == len(ch06._table_agents())
 
 
@@ -65,24 +66,69 @@ def test_train_is_resumable(tiny):
     assert again[0] == paths[0] and again[0].stat().st_mtime_ns == mtime  # kept, not retrained
 
 
-def _episodes(counts, n=30):
+def _episodes(counts, n=10, seeds=(0, 1, 2)):
+    """Fake episodes: ``counts[agent]`` successes out of ``n`` tasks per map and seed (an int, or one per seed)."""
     rows = []
-    for agent, k in counts.items():
-        for level in ("map1", "map2", "map3"):
-            for e in range(n):
-                rows.append({"agent": agent, "map": level, "episode": e, "return": 0.0, "success": e < k,
-                             "collision": e >= k, "time": 20.0, "shortest": 40.0, "path": 50.0, "outcome": "x"})
+    for agent, ks in counts.items():
+        for j, seed in enumerate(seeds):
+            k = ks[j] if isinstance(ks, (list, tuple)) else ks
+            for level in ("map1", "map2", "map3"):
+                for e in range(n):
+                    rows.append({"agent": agent, "map": level, "episode": e, "return": 0.0, "success": e < k,
+                                 "collision": e >= k, "time": 20.0, "shortest": 40.0, "path": 50.0, "outcome": "x",
+                                 "seed": seed})
     return pd.DataFrame(rows)
 
 
 def test_claim_rules_accept_the_paper_ranking_and_reject_the_reverse():
-    good = ch06.claims(_episodes({"safersac": 28, "sac": 15, "td3": 3}), {}, [])
+    good = ch06.claims(_episodes({"safersac": [10, 9, 9], "sac": [5, 4, 6], "td3": [1, 0, 2]}), {}, [])
     assert good.iloc[0]["holds"] == "yes"
-    bad = ch06.claims(_episodes({"safersac": 3, "sac": 15, "td3": 28}), {}, [])
+    bad = ch06.claims(_episodes({"safersac": [1, 0, 2], "sac": [5, 4, 6], "td3": [10, 9, 9]}), {}, [])
     assert bad.iloc[0]["holds"] == "no"
-    close = ch06.claims(_episodes({"safersac": 16, "sac": 15, "td3": 14}), {}, [])
+    close = ch06.claims(_episodes({"safersac": 6, "sac": 5, "td3": 4}), {}, [])
     assert close.iloc[0]["holds"] == "undetermined"  # inside the binomial intervals
     assert good.iloc[1]["holds"] == "undetermined" and "not available" in good.iloc[1]["evidence"]
+
+
+def test_one_seed_never_decides_a_success_rate_claim():
+    # 30/30 against 0/30 on one seed: the Wilson intervals are far apart, but one seed decides nothing
+    one = _episodes({"safersac": 30, "sac": 15, "td3": 0}, n=30, seeds=(0,))
+    assert ch06.sr_greater(one, "safersac", "sac", "map2").holds == "undetermined"
+    assert ch06.claims(one, {}, []).iloc[0]["holds"] == "undetermined"
+
+
+def test_sr_greater_needs_both_the_pooled_interval_and_the_seed_spread():
+    # pooled 20/30 vs 10/30 overlap in Wilson terms? no: check a case where seeds agree but intervals overlap
+    eps = _episodes({"safersac": [7, 7, 8], "sac": [5, 5, 6], "td3": 0})
+    d = ch06.sr_greater(eps, "safersac", "sac", "map1")
+    assert d.holds == "undetermined" and "pooled: undetermined" in d.evidence and "per seed: yes" in d.evidence
+    # intervals apart but one seed reverses the order: the seed spread overlaps
+    eps = _episodes({"safersac": [10, 10, 2], "sac": [3, 2, 3], "td3": 0})
+    d = ch06.sr_greater(eps, "safersac", "sac", "map1")
+    assert d.holds == "undetermined" and "pooled: yes" in d.evidence and d.evidence.startswith("rule:")
+    eps = _episodes({"safersac": [10, 10, 9], "sac": [3, 2, 3], "td3": 0})
+    assert ch06.sr_greater(eps, "safersac", "sac", "map1").holds == "yes"
+    assert ch06.sr_greater(eps, "sac", "safersac", "map1").holds == "no"
+
+
+def test_seed_spread_gives_the_std_over_seeds():
+    eps = _episodes({"sac": [4, 6, 8]})
+    sd = ch06.seed_spread(eps)
+    row = sd[(sd["agent"] == "sac") & (sd["map"] == "Map 1")].iloc[0]
+    assert row["seeds"] == 3 and row["SR_sd"] == pytest.approx(20.0)  # 40, 60, 80 %
+    assert ch06.summarise(eps).iloc[0]["SR"] == pytest.approx(60.0)  # pooled = mean over seeds
+
+
+def test_tables_2_3_use_the_ablation_seeds_and_the_full_sweep_enumerates_every_agent():
+    assert ch06.ablation_seeds("quick") == [0] and ch06.ablation_seeds("full") == [0, 1, 2]
+    assert ch06.agents_for_seed("quick", 1) == list(ch06.TABLE1_AGENTS)
+    assert len(ch06.agents_for_seed("quick", 0)) == 11
+    runs = ch06.sweep_runs("full", [0, 1, 2], {})
+    assert len(runs) == 33 and len({r.run_id for r in runs}) == 33
+    assert {r.params["agent"] for r in runs} == set(ch06._table_agents())
+    assert len(ch06.sweep_runs("quick", [0, 1, 2], {})) == 11 + 3 + 3
+    with pytest.raises(ValueError, match="unknown agents"):
+        ch06.sweep_runs("full", [0], {"agents": "safersac,ppo"})
 
 
 def test_spl_and_summary_columns():

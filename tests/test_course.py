@@ -396,3 +396,27 @@ def test_term_is_implemented_and_shaped_env():
     for fn in (course.evaluate_pretrained, lambda c: course.finetune_with_term(c, term, 1.0, 10)):
         with pytest.raises(ValueError, match="grid"):
             fn(off)
+
+
+def test_a1_q5_hidden_tests_grade_the_effect_not_only_a_valid_map():
+    """Q5 grades the safe-path effect itself: the model map passes; a valid map without the effect,
+    and maps that break the rules, fail (run through the master's own otter tests)."""
+    setup = {"SEEDS": [0, 1, 2], "EPISODES": 300, "ALPHA": 0.5, "GAMMA": 0.95, "EPSILON": 0.1}
+
+    def graded(my_map):
+        env = GridWorld.from_text(my_map)
+        algos = {"q_learning": partial(q_learning, env, setup["EPISODES"], setup["ALPHA"], setup["GAMMA"], setup["EPSILON"]),
+                 "sarsa": partial(sarsa, env, setup["EPISODES"], setup["ALPHA"], setup["GAMMA"], setup["EPSILON"])}
+        table, _ = course.compare_on_map(env, algos, setup["SEEDS"])
+        # the comparison table as the notebook builds it once both of the student's updates work
+        table = __import__("pandas").concat(
+            [table, table.assign(algorithm=["my_sarsa", "my_expected_sarsa"])], ignore_index=True)
+        return _outcomes("a1_tabular_control", "q5_my_map", {"MY_MAP": my_map, "my_table": table, **setup})
+
+    model = "..........\n..........\n...####...\nS.CCCCCC.G\n.........."
+    assert all(graded(model))
+    # valid (a C, a safe path, small) but the cliff lies off every sensible path: no effect to show
+    no_effect = "S...G\n.....\n.....\n....C"
+    assert graded(no_effect) == [True, False]  # the table is fine; the effect test is what rejects it
+    no_cliff = "S...G\n.....\n....."
+    assert not all(graded(no_cliff))

@@ -4,6 +4,7 @@ and course/solutions/*.yml, kept out of notebooks/, and each one accepted by its
 from __future__ import annotations
 
 import math
+import re
 import shutil
 
 import nbformat
@@ -18,11 +19,15 @@ def _solutions(stem):
     return {s.exercise.split(" — ")[0]: s for s in load_solutions(SOLUTIONS_DIR / f"{stem}.yml")}
 
 
+ALL_CHAPTERS = {"01_q_learning_vs_sarsa", "02_dqn_depth_images", "03_dqn_vs_a2c_connectivity",
+                "04_ppo_reward_tradeoffs_usv", "05_ddpg_ibvs", "06_safersac"}
+
+
 def test_every_chapter_with_exercises_has_solutions_and_they_build(tmp_path):
     stems = [f.stem for f in solution_files()]
-    assert {"01_q_learning_vs_sarsa", "03_dqn_vs_a2c_connectivity", "04_ppo_reward_tradeoffs_usv"} <= set(stems)
+    assert ALL_CHAPTERS <= set(stems)
     paths, leaks = build_all(tmp_path)
-    assert leaks == []
+    assert leaks == []  # no student notebook holds a solution or answers an exercise in its own words
     for path in paths:
         nb = nbformat.read(str(path), as_version=4)
         text = "\n".join(c.source for c in nb.cells)
@@ -117,3 +122,168 @@ def test_chapter_03_placement_solution_passes_its_check():
     code = _solutions("03_dqn_vs_a2c_connectivity")["Exercise 3"].solution
     ns = _define(code, disagreement=ex.disagreement)
     assert "correct" in ex.check_disagreement(ns["PLACEMENT"])
+
+
+# ---------------------------------------------------------------- chapters 02, 05 and 06
+def _student_copy(tmp_path, stem):
+    nb_path = tmp_path / f"{stem}.ipynb"
+    shutil.copy(SOLUTIONS_DIR.parents[1] / "notebooks" / nb_path.name, nb_path)
+    return nb_path, nbformat.read(str(nb_path), as_version=4)
+
+
+def test_leak_check_catches_a_pasted_solution_in_a_new_chapter(tmp_path):
+    f = SOLUTIONS_DIR / "02_dqn_depth_images.yml"
+    assert check_chapter_notebook(f) == []
+    nb_path, nb = _student_copy(tmp_path, f.stem)
+    sol = _solutions(f.stem)["Exercise B"].solution
+    nb.cells.append(nbformat.v4.new_markdown_cell("A hint:\n\n" + "\n".join(sol.splitlines()[2:4])))  # two lines, as text
+    nbformat.write(nb, str(nb_path))
+    leaks = check_chapter_notebook(f, notebooks_dir=tmp_path)
+    assert len(leaks) == 2 and all("Exercise B" in line and "solution line" in line for line in leaks)
+
+
+def test_leak_check_catches_a_student_copy_that_answers_in_its_own_words(tmp_path):
+    """A template already filled in (here with code that is not the worked solution's), or a second cell that
+    defines the answer, is refused; the untouched student copy is clean."""
+    f = SOLUTIONS_DIR / "05_ddpg_ibvs.yml"
+    assert check_chapter_notebook(f) == []
+    nb_path, nb = _student_copy(tmp_path, f.stem)
+    i = next(i for i, c in enumerate(nb.cells) if "def my_interaction_rows(x, y, Z):" in c.source)
+    nb.cells[i].source = ("def my_interaction_rows(x, y, Z):\n"
+                          "    return np.array([[-1/Z, 0, x/Z, x*y, -1-x*x, y], [0, -1/Z, y/Z, 1+y*y, -x*y, -x]])")
+    nb.cells.append(nbformat.v4.new_code_cell("# solution\ndef my_critic_target(model, r, s, d):\n    return r"))
+    nbformat.write(nb, str(nb_path))
+    leaks = check_chapter_notebook(f, notebooks_dir=tmp_path)
+    assert any("Exercise 1" in ln and "already filled in" in ln for ln in leaks)
+    assert any("Exercise 2" in ln and "also binds my_critic_target" in ln for ln in leaks)
+    assert len(leaks) == 2
+
+
+def test_chapter_02_solutions_pass_their_checks():
+    from navlab.exercises import ch02 as ex
+
+    s = _solutions("02_dqn_depth_images")
+    assert "right" in ex.check_theta(_define(s["Exercise A"].solution)["my_theta"])
+    batch = ex.loss_exercise_batch(seed=0, timesteps=400)  # the notebook's batch
+    assert "matches" in ex.check_dqn_loss(_define(s["Exercise B"].solution)["my_dqn_loss"], batch)
+    assert "correct" in ex.check_filter_step(_define(s["Exercise C"].solution)["my_filter_step"])
+
+
+def test_chapter_02_checks_reject_the_mistakes_the_notes_name():
+    """The worked notes name mistakes each check rejects; those not shown in tests/test_ch02_exercises.py are here."""
+    from navlab.exercises import ch02 as ex
+
+    for wrong in (lambda i, fov, n: fov / n * (i - n / 2),                        # not symmetric about 0
+                  lambda i, fov, n: math.radians(fov / n * (i - (n - 1) / 2))):  # radians
+        with pytest.raises(AssertionError):
+            ex.check_theta(wrong)
+    step = _define(_solutions("02_dqn_depth_images")["Exercise C"].solution)["my_filter_step"]
+
+    def away(pings, previous, tol):  # steps by the tolerance away from the median
+        out = step(pings, previous, tol)
+        return out if previous is None or out == float(np.median(pings)) else 2 * previous - out
+
+    with pytest.raises(AssertionError):
+        ex.check_filter_step(away)
+
+
+def test_chapter_05_solutions_pass_their_checks():
+    import torch
+
+    from navlab.exercises import ch05 as ex
+    from navlab.experiments import ch05
+
+    torch.set_num_threads(1)
+    s = _solutions("05_ddpg_ibvs")
+    assert "matches" in ex.check_interaction_row(_define(s["Exercise 1"].solution)["my_interaction_rows"])
+    models, _ = ch05.load_models([0], "smoke")  # the notebook's agent at smoke: the pretrained seed-0 DDPG
+    fn = _define(s["Exercise 2"].solution, torch=torch)["my_critic_target"]
+    assert "matches" in ex.check_critic_target(fn, models[0])
+
+
+def test_chapter_06_solutions_pass_their_checks():
+    from navlab.exercises import ch06 as ex
+
+    s = _solutions("06_safersac")
+    batch = ex.sac_target_batch(seed=0)
+    assert "correct" in ex.check_sac_target(_define(s["Exercise 1"].solution, batch=batch)["target"], batch)
+    assert "correct" in ex.check_aasp_closed_form(_define(s["Exercise 2"].solution)["my_bounds"])
+    assert "correct" in ex.check_ray_map(_define(s["Exercise 3"].solution)["mapped"])
+
+
+def test_chapter_06_student_templates_are_unanswered_and_their_checks_say_so():
+    """The student copy's template cells, run as they are, leave each answer open, and each check cell that
+    follows its template reports "not answered" instead of failing (so the notebook runs top to bottom)."""
+    from navlab.exercises import ch06 as ex
+
+    nb = nbformat.read(str(SOLUTIONS_DIR.parents[1] / "notebooks" / "06_safersac.ipynb"), as_version=4)
+    code = [c.source for c in nb.cells if c.cell_type == "code"]
+    for s in load_solutions(SOLUTIONS_DIR / "06_safersac.yml"):
+        i = next(i for i, src in enumerate(code) if s.marker in src)
+        assert "check_" in code[i + 1] and "check_" not in code[i], s.exercise  # a template, then its check cell
+    batch = ex.sac_target_batch(seed=0)
+    markers = ("target = None", "def my_bounds(", "mapped = None")
+    templates = "\n".join(src for src in code if any(m in src for m in markers))
+    ns = _define(templates.replace("batch = ex.sac_target_batch(seed=0)", ""), batch=batch, ex=ex)
+    assert ns["target"] is None and ns["mapped"] is None and ns["my_bounds"](4.0, 1.0, 2.0, 8.0, 0.5) is None
+    assert "not answered" in ex.check_sac_target(ns["target"], batch)
+    assert "not answered" in ex.check_aasp_closed_form(ns["my_bounds"])
+    assert "not answered" in ex.check_ray_map(ns["mapped"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stem", ["02_dqn_depth_images", "05_ddpg_ibvs", "06_safersac"])
+def test_new_solution_notebooks_run_at_smoke_and_every_check_passes(tmp_path, stem, monkeypatch):
+    """The instructor copy runs top to bottom at smoke; no check says "not attempted" or fails."""
+    from nbclient import NotebookClient
+
+    from navlab.paths import REPO_ROOT
+
+    monkeypatch.setenv("NAVLAB_BUDGET", "smoke")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(str(build_solution_notebook(SOLUTIONS_DIR / f"{stem}.yml", tmp_path)), as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
+    printed = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                        if o.get("output_type") == "stream")
+    assert "not attempted" not in printed and "not answered" not in printed
+    n_exercises = len(load_solutions(SOLUTIONS_DIR / f"{stem}.yml"))
+    verdicts = [ln for ln in printed.splitlines() if re.match(r"(correct|right|matches)\b", ln)]  # not "corrected, θ"
+    assert len(verdicts) >= n_exercises, printed
+
+
+def test_syllabus_matches_the_notebooks_and_every_chapter_has_time_estimates():
+    """course/README.md: the schedule names exactly the notebooks in notebooks/, one week each; each chapter
+    has a per-section estimate row whose minutes add up to its total."""
+    root = SOLUTIONS_DIR.parents[1]
+    readme = (root / "course" / "README.md").read_text()
+    schedule = readme[readme.index("## Schedule"):readme.index("## Learning objectives")]
+    weeks = re.findall(r"^\| (\d+) \| .*?`(\d\d_\w+\.ipynb)`", schedule, re.M)
+    assert sorted(nb for _, nb in weeks) == sorted(p.name for p in (root / "notebooks").glob("*.ipynb"))
+    assert [int(w) for w, _ in weeks] == list(range(1, len(weeks) + 1))
+    estimates = readme[readme.index("## Time for students"):readme.index("## How long each notebook takes")]
+    rows = dict(re.findall(r"^\| (\w\w) \| (.*) \|$", estimates, re.M))
+    assert {nb[:2] for _, nb in weeks} <= set(rows)
+    for name, row in rows.items():
+        sections, total = row.rsplit("|", 1)
+        minutes = sum(int(m) for m in re.findall(r": (\d+)(?: ·|\s*$)", sections.strip()))
+        h, m = re.fullmatch(r"≈ (\d+) h(?: (\d+))?", total.strip()).groups()
+        assert minutes == 60 * int(h) + int(m or 0), name
+
+
+# what each new chapter's check compares with: a worked solution must compute, not call these
+REFERENCES = {"angles_corrected", "angles_printed", "UltrasonicFilter", "sb3_loss_on_batch", "critic_target",
+              "projection_fd_rows", "interaction_matrix", "reference_target", "adaptive_bounds",
+              "adaptive_bounds_batch", "solve_aasp", "ray_map", "map_action"}
+
+
+@pytest.mark.parametrize("stem", ["02_dqn_depth_images", "05_ddpg_ibvs", "06_safersac"])
+def test_new_solutions_compute_instead_of_calling_the_reference(stem):
+    import ast
+
+    for s in load_solutions(SOLUTIONS_DIR / f"{stem}.yml"):
+        tree = ast.parse(s.solution)
+        imports = [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+        assert imports == [], f"{s.exercise}: imports {[ast.unparse(n) for n in imports]}"
+        names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} & REFERENCES
+        assert not names, f"{s.exercise}: calls the check's reference {names}"
+        assert s.notes.strip() and "#" in s.solution, f"{s.exercise}: a worked solution explains itself"

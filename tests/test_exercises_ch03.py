@@ -97,14 +97,14 @@ def test_disagreement_check_on_the_pretrained_agents():
         ex.check_disagreement((0, base.x, base.y))  # the default city cannot beat itself
     with pytest.raises(AssertionError):
         ex.check_disagreement((0, base.x + 1.0, base.y))  # nor a BS nudged by a metre
-    # a BS moved next to the start-0 path (candidates from a coarse 60 m search over the shipped agents):
+    # a BS moved onto the start-0 route (candidates from a coarse 60 m search over the shipped agents):
     # the best of them is a right answer
-    candidates = [(2, 90.0, 390.0), (2, 90.0, 270.0), (2, 150.0, 330.0), (0, 330.0, 450.0)]
+    candidates = [(2, 270.0, 390.0), (2, 270.0, 330.0), (0, 270.0, 330.0), (1, 450.0, 450.0)]
     best = max(candidates, key=lambda p: ex.disagreement(*p))
     assert ex.disagreement(*best) >= ref + ex.DISAGREEMENT_MARGIN_DB
     assert "correct" in ex.check_disagreement(best)
     with pytest.raises(ValueError):
-        ex.check_disagreement((0, 110.0, 200.0))  # inside building 0
+        ex.check_disagreement((0, 60.0, 420.0))  # inside building 0
 
 
 # ------------------------------------------------------------------ exercise 1, graded in parts
@@ -172,8 +172,13 @@ def test_dqn_check_accepts_the_td_loss_and_rejects_plausible_mistakes(dqn_batch)
         "max not taken action": (lambda bb: _td(bb, bb.q_next_target, q_sa=bb.q_online.max(1)), "action taken"),
     }
     for why, (fn, named) in wrong.items():
-        with pytest.raises(AssertionError, match=named):
+        with pytest.raises(AssertionError, match=named) as err:
             ex.check_dqn_td_loss(fn, b)
+        # the message must not hand over SB3's loss (a student could paste it back)
+        assert f"{b.sb3_loss:.5f}" not in str(err.value) and f"{b.sb3_loss:.4f}" not in str(err.value), why
+    with pytest.raises(AssertionError, match="too high") as err:
+        ex.check_dqn_td_loss(lambda bb: 10.0 * b.sb3_loss + 1.0, b)
+    assert f"{b.sb3_loss:.5f}" not in str(err.value)
 
 
 # ------------------------------------------------------------------ exercise 5: A2C vs SB3

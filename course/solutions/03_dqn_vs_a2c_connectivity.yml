@@ -20,14 +20,16 @@
   marker: "PLACEMENT = None"
   mode: line
   notes: |
-    A coarse search over one BS's position near the start-0 path (BS 2 at x ≤ 150 m); invalid placements
-    (inside a building) raise ValueError and are skipped. On the shipped agents this search finds gaps far
-    above the 1 dB margin (tests/test_exercises_ch03.py checks such placements). Look at the two paths at the best placement: typically the BS sits near one agent's path and
-    far from the other's, so only one of them flies through its ring of nulls or its strong signal.
+    A coarse search over one BS's position on the last part of the start-0 route (BS 2 at x = 210–270 m,
+    y = 330–450 m); invalid placements (inside a building) raise ValueError and are skipped. On the shipped
+    agents this search finds gaps well above the 1 dB margin (the default city: 0.69 dB; BS 2 at (270, 390):
+    3.8 dB; tests/test_exercises_ch03.py checks such placements). Look at the two paths at the best placement:
+    typically the BS sits near one agent's path and farther from the other's, so only one of them flies
+    through its ring of nulls or its strong signal.
   solution: |
     scores = {}
-    for x in (90, 150):  # BS 2 moved next to the start-0 path; each call flies both agents, so stay coarse
-        for y in (270, 330, 390):
+    for x in (210, 270):  # BS 2 moved onto the start-0 route; each call flies both agents, so stay coarse
+        for y in (330, 390, 450):
             try:
                 scores[(2, x, y)] = disagreement(2, x, y)
             except ValueError:  # a BS inside a building

@@ -27,10 +27,16 @@
 - exercise: "Exercise 3 — predict, then test"
   marker: "MY_PREDICTION = None"
   mode: line
+  tags: [raises-exception]  # with the session-3 quick agents the speed falls outside the band (see notes)
   notes: |
     γ_OA = 0.3 lies between the grid's γ_OA = 0.1 and 1 (at γ_TC = 0.05: C_1_2 and C_2_2); interpolate their
     measured points on a log scale of γ_OA. Expect more clearance and a lower speed than C_1_2. The band is
-    one std over the successful episodes, so a reasoned interpolation usually passes and a guess does not.
+    one std over the successful episodes, so a reasoned interpolation often passes and a guess does not.
+    With the quick agents shipped in session 3 (SB3 defaults, force/moment action) it does not: the shipped
+    γ_OA = 0.3 agent keeps about 32 ± 11 m at 1.40 ± 0.31 m/s (67 % success, 200 variations), so the
+    interpolated clearance (~32 m) is inside the band but the interpolated speed (~1.0 m/s) is not — C_2_2
+    at quick reaches the target in a handful of episodes, slowly, and pulls the interpolation down. Discuss
+    it: the trade-off is not linear in γ_OA, and a grid point that rarely succeeds is a poor anchor.
   solution: |
     pts = summaries["CA1"].groupby("name")[["min_distance", "mean_velocity"]].mean().loc[["C_1_2", "C_2_2"]]
     w = np.log(0.3 / 0.1) / np.log(1.0 / 0.1)

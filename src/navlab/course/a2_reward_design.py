@@ -145,7 +145,7 @@ def shaped_env(config, term: TermFn, weight: float, scenario: str = "CA1") -> Sh
     if name is not None:
         params = ch04.env_params(scenario, name)
     else:
-        params = USVParams(scenario=scenario, reward=config, allocation=ch04.CONFIG.allocation)
+        params = USVParams(scenario=scenario, reward=config, allocation=ch04.chapter_allocation())
     return ShapedReward(USVEnv(params), term, weight)
 
 

@@ -8,8 +8,11 @@ unindented line) — the ``solution`` code, worked ``notes`` and optional cell `
 (``raises-exception`` where a check rightly refuses the answer at ``smoke``). From these
 :func:`build_solution_notebook` writes ``course/_build/solutions/<stem>.ipynb`` (git-ignored with
 the rest of ``course/_build``): the student notebook with each template filled in and a "Worked
-solution" note before it. :func:`check_chapter_notebook` is the leak check of the student side: no
-line of a solution (that is not already in its template) may appear in ``notebooks/``.
+solution" note before it. :func:`check_chapter_notebook` is the leak check of the student side, in
+two parts: no line of a solution (that is not already in its template) may appear in ``notebooks/``
+(a pasted copy), and the student notebook must not answer an exercise in another way — its template
+must still hold a placeholder (``None``, ``...`` or ``NotImplementedError``) where the solution goes,
+and no other code cell may bind the name the template asks for (a "solution below" cell).
 
 Command line: ``python -m navlab.course solutions [--out DIR]`` builds every notebook that has a
 solutions file and leak-checks the student copies (exit status 1 on a leak).
@@ -17,6 +20,8 @@ solutions file and leak-checks the student copies (exit status 1 on a leak).
 
 from __future__ import annotations
 
+import ast
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -72,18 +77,27 @@ def _template_cell(nb, sol: Solution, name: str) -> int:
     return hits[0]
 
 
-def _fill(source: str, sol: Solution) -> str:
+def _span(lines: list[str], sol: Solution) -> tuple[int, int]:
+    """``[start, end)`` of the lines the solution replaces: all of them (``cell``), the marked line
+    (``line``) or the ``def`` the marker starts with its indented body (``function``)."""
     if sol.mode == "cell":
-        return sol.solution
-    lines = source.splitlines()
+        return 0, len(lines)
     start = next(i for i, ln in enumerate(lines) if sol.marker in ln)
     if sol.mode == "line":
-        return "\n".join(lines[:start] + sol.solution.splitlines() + lines[start + 1:])
+        return start, start + 1
     end = start + 1  # "function": the def, its indented body and blank lines inside it
     while end < len(lines) and (not lines[end].strip() or lines[end].startswith((" ", "\t"))):
         end += 1
     while end > start + 1 and not lines[end - 1].strip():
         end -= 1
+    return start, end
+
+
+def _fill(source: str, sol: Solution) -> str:
+    if sol.mode == "cell":
+        return sol.solution
+    lines = source.splitlines()
+    start, end = _span(lines, sol)
     return "\n".join(lines[:start] + sol.solution.splitlines() + lines[end:])
 
 
@@ -123,10 +137,61 @@ def _norm(line: str) -> str:
     return " ".join(line.split())
 
 
+_PLACEHOLDER = re.compile(r"\bNone\b|\bNotImplementedError\b|\.\.\.")  # what a template leaves to fill in
+
+
+def _region(source: str, sol: Solution) -> str:
+    """The part of a template cell that the solution replaces (the cell, the marked line or the def)."""
+    lines = source.splitlines()
+    start, end = _span(lines, sol)
+    return "\n".join(lines[start:end])
+
+
+def _bound_names(source: str) -> set[str]:
+    """Names bound at the top level of a code cell (defs, classes, assignments); IPython magics ignored.
+    A cell that does not parse as Python binds nothing we can see."""
+    code = "\n".join("" if ln.lstrip().startswith(("%", "!")) else ln for ln in source.splitlines())
+    try:
+        tree = ast.parse(code)
+    except SyntaxError:
+        return set()
+    names: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+            for target in node.targets if isinstance(node, ast.Assign) else [node.target]:
+                names |= {n.id for n in ast.walk(target) if isinstance(n, ast.Name)}
+    return names
+
+
+def _template_problems(nb, sol: Solution, name: str, template_index: int) -> list[str]:
+    """An exercise the student notebook already answers: a template without its placeholder, or the
+    answer's name bound in another code cell."""
+    problems = []
+    source = nb.cells[template_index].source
+    region = _region(source, sol)
+    code = "\n".join(ln.split("#")[0] for ln in region.splitlines())  # a placeholder in a comment does not count
+    if not _PLACEHOLDER.search(code):
+        problems.append(f"{name}: {sol.exercise}: the template is already filled in (no None, ... or "
+                        f"NotImplementedError left where the solution goes): {region.splitlines()[0].strip()!r}")
+    asked = _bound_names(region) & _bound_names(sol.solution)
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "code" or i == template_index:
+            continue
+        again = sorted(asked & _bound_names(cell.source))
+        if again:
+            first = cell.source.strip().splitlines()[0] if cell.source.strip() else ""
+            problems.append(f"{name}: {sol.exercise}: code cell {i} also binds {', '.join(again)} "
+                            f"(an answer outside its template cell?): {first!r}")
+    return problems
+
+
 def check_chapter_notebook(solutions_file: str | Path, notebooks_dir: str | Path = NOTEBOOKS_DIR) -> list[str]:
     """The leak check of a student notebook: each line of a solution that is not in its template
-    cell (and is long enough to mean something) must appear nowhere in the notebook. Returns one
-    message per leaked line (empty: clean)."""
+    cell (and is long enough to mean something) must appear nowhere in the notebook; each template
+    must still hold its placeholder, and the name it asks for must be bound in no other code cell.
+    Returns one message per problem (empty: clean)."""
     import nbformat
 
     solutions_file = Path(solutions_file)
@@ -144,6 +209,7 @@ def check_chapter_notebook(solutions_file: str | Path, notebooks_dir: str | Path
             n = _norm(ln)
             if len(n) >= _MIN_LINE and not n.startswith("#") and n not in template and n in text:
                 problems.append(f"{src.name}: {s.exercise}: solution line in the student notebook: {ln.strip()!r}")
+        problems += _template_problems(nb, s, src.name, hits[0])
     return problems
 
 

@@ -1,5 +1,5 @@
 """How a :class:`~navlab.envs.connectivity_city.ConnectivityCity` draws itself (its ``render()``
-frame): the SINR heat map, buildings, BSs, starts, goal disc and paths.
+frame): the SINR heat map, buildings, BSs, starts, goal region and paths.
 
 Matplotlib only, on the axes given; no pyplot state. ``navlab.plotting.ch03`` builds the chapter's
 figures on top of :func:`draw_scene` (figures depend on envs, not the reverse).
@@ -23,9 +23,10 @@ ALGO_COLORS = {"DQN": "tab:red", "A2C": "tab:cyan", "UAV": "white"}
 
 def draw_scene(ax, scene: Scene, heat: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                paths: Mapping[str, np.ndarray] | None = None, colorbar: bool = True,
-               vmin: float = 0.0, vmax: float = 70.0, title: str | None = None):
-    """Draw the SINR heat map (dB), buildings (red: taller than the UAV, orange: flown over), BSs
-    (white triangles), starts, goal disc and ``paths`` (name -> (T, 2) positions in m) on ``ax``.
+               vmin: float = 0.0, vmax: float = 35.0, title: str | None = None, goal_shape: str = "box"):
+    """Draw the SINR heat map (dB; colours span [vmin, vmax], default the reward's [0, 35] dB),
+    buildings (red: taller than the UAV, orange: flown over), BSs (white triangles), starts, the goal
+    region (``goal_shape`` "box" or "disc") and ``paths`` (name -> (T, 2) positions in m) on ``ax``.
 
     Returns the image artist of the heat map.
     """
@@ -45,7 +46,11 @@ def draw_scene(ax, scene: Scene, heat: tuple[np.ndarray, np.ndarray, np.ndarray]
     ax.scatter(bs[:, 0], bs[:, 1], marker="^", s=90, c="white", edgecolors="black", zorder=5, label="BS")
     st = np.asarray(START_POINTS)
     ax.scatter(st[:, 0], st[:, 1], marker="o", s=40, c="yellow", edgecolors="black", zorder=5, clip_on=False)
-    ax.add_patch(mpatches.Circle(GOAL, GOAL_RADIUS, fill=False, ec="yellow", lw=2, ls="--"))
+    if goal_shape == "disc":
+        ax.add_patch(mpatches.Circle(GOAL, GOAL_RADIUS, fill=False, ec="yellow", lw=2, ls="--"))
+    else:
+        ax.add_patch(mpatches.Rectangle((GOAL[0] - GOAL_RADIUS, GOAL[1] - GOAL_RADIUS), 2 * GOAL_RADIUS,
+                                        2 * GOAL_RADIUS, fill=False, ec="yellow", lw=2, ls="--", clip_on=True))
     for name, p in (paths or {}).items():
         p = np.asarray(p)
         if len(p):
@@ -70,5 +75,6 @@ def render_frame(env: "ConnectivityCity") -> np.ndarray:
     (before the first ``reset()``, the scene alone)."""
     fig = new_figure((5, 5), dpi=80)
     ax = fig.add_subplot(1, 1, 1)
-    draw_scene(ax, env.scene, heat=env.heat(), paths={"UAV": np.asarray(env.path).reshape(-1, 2)}, colorbar=False)
+    draw_scene(ax, env.scene, heat=env.heat(), paths={"UAV": np.asarray(env.path).reshape(-1, 2)}, colorbar=False,
+               goal_shape=env.config.goal_shape)
     return figure_to_rgb(fig)

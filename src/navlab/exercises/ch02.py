@@ -1,8 +1,13 @@
 """Checks for chapter 02's exercises. Each check raises ``AssertionError`` with a hint on a wrong
-answer and returns a one-line message on a right one (``NOT_ATTEMPTED`` while the answer is None)."""
+answer and returns a one-line message on a right one (``NOT_ATTEMPTED`` while the answer is None).
+
+A wrong answer is told what is wrong (which element, the direction and size of the error, the mistake it
+looks like, a hint at the equation), never the expected answer: ``tests/test_ch02_exercises.py`` checks that
+the expected value is not in the message."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -70,8 +75,42 @@ def check_dqn_loss(student_loss: Callable[..., float | None], data: LossBatch) -
     hint = ("the target is r + γ·(1 − done)·max_a' Q_target(s', a'); SB3 compares it with Q(s, a) of the "
             "action taken through the Huber (smooth L1, δ = 1) loss, averaged over the batch")
     assert np.isfinite(got), f"your loss is {got}; {hint}"
-    assert abs(float(got) - want) < 1e-5, f"SB3's loss on this batch is {want:.6f}, yours {float(got):.6f}: {hint}"
-    return f"matches SB3's DQN loss on the same batch: {want:.6f}"
+    got = float(got)
+    if abs(got - want) < 1e-5:
+        return f"matches SB3's DQN loss on the same batch: {want:.6f}"
+    named = [why for why, value in _loss_mistakes(data).items() if abs(got - value) < 1e-5]
+    raise AssertionError(f"your loss ({got:.6f}) is too {'high' if got > want else 'low'}, by {_relative(got, want)} "
+                         f"of SB3's: " + (f"it looks like {named[0]}; " if named else "") + hint)
+
+
+def _huber(e: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(e) < 1.0, 0.5 * e**2, np.abs(e) - 0.5)
+
+
+def _loss_mistakes(data: LossBatch) -> dict[str, float]:
+    """The losses of the common mistakes on ``data``, so that a wrong answer can be told which one it made."""
+    idx = np.arange(len(data.actions))
+    q_sa = data.q[idx, data.actions]
+    r, g, nd = data.rewards, data.gamma, 1.0 - data.dones
+    y = r + g * nd * data.q_next_target.max(axis=1)
+    return {
+        "the squared error of the paper's Eq. 3 instead of SB3's Huber loss": float(np.mean((q_sa - y) ** 2)),
+        "½ × squared error instead of SB3's Huber loss": float(np.mean(0.5 * (q_sa - y) ** 2)),
+        "a target that bootstraps after a collision (forgot 1 − done)":
+            float(np.mean(_huber(q_sa - (r + g * data.q_next_target.max(axis=1))))),
+        "max_a Q(s, a) instead of Q(s, a) of the action taken": float(np.mean(_huber(data.q.max(axis=1) - y))),
+        "the online net's Q(s, ·) in the target instead of the target net's Q(s', ·)":
+            float(np.mean(_huber(q_sa - (r + g * nd * data.q.max(axis=1))))),
+    }
+
+
+def _relative(got: float, want: float) -> str:
+    """The size of an error as a coarse band of the right value (never the value itself)."""
+    rel = abs(got - want) / max(abs(want), 1e-12)
+    for limit, text in ((0.01, "less than 1 %"), (0.1, "1-10 %"), (0.5, "10-50 %"), (1.0, "50-100 %")):
+        if rel < limit:
+            return text
+    return "more than 100 %"
 
 
 # ---------------------------------------------------------------- exercise 2: the filter step
@@ -94,9 +133,18 @@ def check_filter_step(student_step: Callable[..., float | None], n_cases: int = 
         if got is None:
             return NOT_ATTEMPTED
         want = f.update(pings)
-        assert np.isclose(got, want, atol=1e-9), (
-            f"reading {k}: pings {np.round(pings, 2).tolist()}, previous output {previous}: expected {want:.4f}, "
-            f"got {got}. Steps 3–5: sort, take the median, and clamp it to previous ± tolerance")
+        if not np.isclose(got, want, atol=1e-9):
+            median = float(np.median(pings))
+            if previous is None:
+                why = "this is a first reading (previous is None): step 4 outputs the median itself"
+            elif np.isclose(got, median) and abs(median - previous) > 0.3:
+                why = "you output the median, but it is more than the tolerance away from the previous output (step 5)"
+            elif abs(got - previous) > 0.3 + 1e-9:
+                why = "your output moved more than the tolerance away from the previous output (step 5)"
+            else:
+                why = "steps 3–5: sort, take the median, and clamp it to previous ± tolerance"
+            raise AssertionError(f"reading {k}: pings {np.round(pings, 2).tolist()}, previous output {previous}: "
+                                 f"your output {got} is too {'high' if got > want else 'low'}; {why}")
         previous = want
     return f"correct on {n_cases} readings (outliers and first readings included)"
 
@@ -108,6 +156,17 @@ def check_theta(student_theta: Callable[[int, float, int], float | None], fov_h_
     got = [student_theta(i, fov_h_deg, n) for i in range(n)]
     if any(g is None for g in got):
         return NOT_ATTEMPTED
-    assert np.allclose(got, want), (f"expected {want.tolist()} degrees, got {got}: the angles must be symmetric "
-                                    "about 0 and span the field of view in N equal cells")
-    return f"right: θ = {want.tolist()} degrees"
+    if np.allclose(got, want):
+        return f"right: θ = {want.tolist()} degrees"
+    g = np.asarray(got, dtype=float)
+    off = [f"θ_{i} is too {'high' if gi > wi else 'low'}" for i, (gi, wi) in enumerate(zip(g, want))
+           if not math.isclose(gi, wi, rel_tol=1e-9, abs_tol=1e-9)]
+    if np.all(g <= 0):
+        why = "every angle is ≤ 0, like the printed Eq. 11: every action would turn the same way"
+    elif not np.isclose(g.sum(), 0.0):
+        why = "the angles are not symmetric about 0: the middle column must be straight ahead"
+    elif np.max(np.abs(g)) < math.radians(fov_h_deg) / 2 + 1e-9 and np.max(np.abs(g)) < 2:
+        why = "these look like radians: the check wants degrees"
+    else:
+        why = "the spacing is off: N equal cells span the field of view, one angle per cell centre"
+    raise AssertionError(f"for FOV_h = {fov_h_deg:g}°, N = {n}: {', '.join(off)}. {why}")

@@ -208,7 +208,13 @@ def check_dqn_td_loss(student_fn, batch=None) -> str:
         "max_a Q(s, a) instead of Q(s, a) for the action taken": _huber(batch.q_online.max(1) - (r + g * nd * batch.q_next_target.max(1))).mean(),
     }
     named = [why for why, v in mistakes.items() if _close(got, float(v))]
-    raise AssertionError(f"your loss {got:.5f} differs from SB3's {want:.5f}" + (f": looks like {named[0]}" if named else ""))
+    # SB3's number is not printed: it would hand the answer to a student who only prints it back
+    direction = "too high" if got > want else "too low"
+    ratio = got / want if want else float("inf")
+    size = "by a factor of %.1f" % ratio if ratio > 2 or 0 < ratio < 0.5 else "by less than a factor of 2"
+    raise AssertionError(f"your loss {got:.5f} is {direction} ({size}) compared with SB3's on the same batch"
+                         + (f": looks like {named[0]}" if named else
+                            "; check the TD target (target net, (1 − done)) and the Huber loss, averaged over the batch"))
 
 
 # --------------------------------------------------------------------------- exercise 5: A2C

@@ -5,10 +5,15 @@
    with the finite difference, not with the kit's formula).
 2. :func:`check_critic_target` — compute DDPG's critic target ``y = r + γ (1 - d) Q'(s', μ'(s'))``
    for a fixed batch, checked against the value computed with SB3's own target networks.
+
+A wrong answer is told what is wrong (which entries or transitions, the sign or size of the error, a hint at
+the equation), never the expected values: ``tests/test_ch05_exercises.py`` checks that they are not in the
+message.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -18,6 +23,7 @@ from navlab.agents.sb3.ddpg import critic_target
 __all__ = ["NOT_ATTEMPTED", "projection_fd_rows", "check_interaction_row", "fixed_batch", "check_critic_target"]
 
 NOT_ATTEMPTED = "not attempted yet: fill in the cell above and run this check again"
+_TWIST = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -54,10 +60,17 @@ def check_interaction_row(student_fn: Callable[[float, float, float], np.ndarray
         assert got.shape == (2, 6), f"expected a (2, 6) array (rows L_x, L_y), got shape {got.shape}"
         want = projection_fd_rows(P)
         bad = np.abs(got - want) > 1e-5 * (1 + np.abs(want))
-        assert not bad.any(), (
-            f"case {i}: x={x:.3f}, y={y:.3f}, Z={z:.3f}: entries (row, column) {list(zip(*np.nonzero(bad)))} differ "
-            f"from the finite difference {np.round(want, 4).tolist()}; yours {np.round(got, 4).tolist()} "
-            "(columns are v_x, v_y, v_z, ω_x, ω_y, ω_z)")
+        if bad.any():
+            notes = []
+            for r, col in zip(*np.nonzero(bad)):
+                g, w = got[r, col], want[r, col]
+                kind = ("wrong sign" if abs(w) > 1e-9 and abs(g + w) <= 1e-5 * (1 + abs(w))
+                        else f"too {'high' if g > w else 'low'}")
+                notes.append(f"{('L_x', 'L_y')[r]}[{_TWIST[col]}] {kind}")
+            raise AssertionError(
+                f"case {i}: x={x:.3f}, y={y:.3f}, Z={z:.3f}: {', '.join(notes)} (against the finite difference of "
+                "the projection). Hint: differentiate x = X/Z with Ṗ = −v − ω × P and use X = xZ, Y = yZ; only the "
+                "translational columns carry 1/Z")
     return f"matches the finite difference of the projection on {n_cases} random points"
 
 
@@ -78,7 +91,19 @@ def check_critic_target(student_fn: Callable[..., np.ndarray | None], model, see
     got = np.asarray(got, float).reshape(-1)
     want = critic_target(model, batch["rewards"], batch["next_obs"], batch["dones"])
     assert got.shape == want.shape, f"expected {want.shape[0]} targets, got shape {got.shape}"
-    assert np.allclose(got, want, atol=1e-5), (
-        f"targets differ: expected {np.round(want, 4).tolist()}, got {np.round(got, 4).tolist()} "
-        "(use the *target* actor and critic, the actor's tanh output as the action, and no bootstrap where done)")
-    return f"matches SB3's target networks on a batch of {len(want)} transitions (terminal ones included)"
+    bad = ~np.isclose(got, want, atol=1e-5)
+    if not bad.any():
+        return f"matches SB3's target networks on a batch of {len(want)} transitions (terminal ones included)"
+    done = np.asarray(batch["dones"]) > 0
+    parts = []
+    if (bad & done).any():
+        parts.append(f"the terminal transitions {np.flatnonzero(bad & done).tolist()} are off: where done = 1 "
+                     "nothing is bootstrapped")
+    if (bad & ~done).any():
+        err = (got - want)[bad & ~done]
+        sign = "too high" if np.all(err > 0) else "too low" if np.all(err < 0) else "off in both directions"
+        size = float(np.max(np.abs(err)))
+        parts.append(f"the non-terminal transitions {np.flatnonzero(bad & ~done).tolist()} are {sign} (largest error "
+                     f"of order {10 ** math.floor(math.log10(size)):g}): the bootstrap term γ·Q′(s′, μ′(s′)) uses the "
+                     "*target* actor and critic, with the actor's tanh output as the action")
+    raise AssertionError("targets differ from SB3's target networks: " + "; ".join(parts))

@@ -7,12 +7,14 @@ beside the thesis's numbers, with the trajectories over the SINR heat map (Figs.
 the SINR along the flight (Figs. 5.3/5.5/5.7).
 
 Agents are Stable-Baselines3 ``DQN`` (``discrete`` mode) and ``A2C`` (``continuous`` mode). At
-the ``full`` budget they use the hyperparameters of Tables 5.2 and 5.3 exactly (checked by a test
-against the transcribed tables); ``quick`` and ``smoke`` shrink what the budget must shrink (steps,
-and for DQN the warm-up, target interval and replay size that only make sense at scale) and say so
-in :class:`Ch03Config`. One policy per algorithm is trained with the start drawn at each reset
-from the three starts (the state holds the UAV position, so one policy serves all three), then
-evaluated greedily from each start.
+every budget both get the same number of env steps. At ``full`` they use the hyperparameters of
+Tables 5.2 and 5.3 exactly and SB3's defaults for everything the tables leave out (checked by a
+test against the transcribed tables); ``quick`` and ``smoke`` change what the budget forces and say
+so in :class:`Ch03Config` (listed in ``docs/ch03.md``). One policy per algorithm is trained with
+the start drawn at each reset from the three starts, its x jittered by up to
+``CONFIG.train_start_jitter_m`` (the state holds the UAV position, so one policy serves all three),
+then evaluated greedily from each exact start. The best checkpoint is chosen on
+:data:`VALIDATION_STARTS`, never on the evaluation starts.
 
 At ``smoke`` and ``quick``, ``run`` uses the pretrained agents (your own in
 ``results/pretrained/ch03`` first, else the shipped ones in ``data/pretrained/ch03``, made by
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -46,8 +48,10 @@ MODE = {"DQN": "discrete", "A2C": "continuous"}
 START_LABELS = tuple(f"[{x:g}, {y:g}]" for x, y in START_POINTS)
 PAPER_TABLES = {0: "table5_4", 1: "table5_5", 2: "table5_6"}
 METRICS = ("avg_sinr_db", "best_sinr_db", "worst_sinr_db", "flight_distance_m")
-# the (ω1, ω2) settings shipped for the widget: distance only, balanced (default), signal first
-OMEGA_SETTINGS: tuple[tuple[float, float], ...] = ((1.0, 0.0), (0.5, 0.5), (0.2, 0.8))
+# the (ω1, ω2) settings shipped for the widget: distance only, balanced (default), signal first. The thesis
+# gives no ω values. Signal first is ω2 = 0.7, not 0.8 (release 1): without an exit penalty (the thesis has
+# none), A2C at ω = (0.2, 0.8) learned to leave the area in its first step (docs/ch03.md).
+OMEGA_SETTINGS: tuple[tuple[float, float], ...] = ((1.0, 0.0), (0.5, 0.5), (0.3, 0.7))
 DEFAULT_OMEGA = (0.5, 0.5)
 
 
@@ -82,25 +86,27 @@ class A2CHyper:
 
 @dataclass(frozen=True)
 class Ch03Config:
-    """Sizes per budget.
+    """Sizes per budget. Both algorithms get ``steps`` env steps at every budget (a fair comparison).
 
-    dqn_steps, a2c_steps: training timesteps (the thesis does not give them; full = 300 000).
-    dqn, a2c: hyperparameters. At full they are Tables 5.3 / 5.2. At quick and smoke, DQN's
-    learning rate is 5e-4 instead of 1e-4, learning starts after 1 000 steps instead of 5 000, the
-    target net is copied every 1 000 steps instead of 10 000 and the replay holds 50 000 steps:
-    with Table 5.3 as printed, a 40 000-step run would copy its target net four times and learn
-    nothing. A2C keeps Table 5.2 at every budget; what the thesis does not fix is our choice at
-    every budget: 8 parallel envs per update (SB3's ``n_steps = 5`` each) and an initial policy
-    standard deviation of e^−1 ≈ 0.37 (``log_std_init = −1``; with SB3's default of 1 the sampled
-    headings are close to uniform and a 40 000-step run often never learns to pass the buildings).
+    steps: training timesteps for DQN and for A2C (the thesis gives none; full = 300 000).
+    dqn, a2c: hyperparameters. At full they are Tables 5.3 / 5.2 exactly, and SB3's defaults for
+    what the tables leave out (A2C: one env, ``n_steps = 5``, ``log_std_init = 0``). At quick and
+    smoke (the deviations, listed in ``docs/ch03.md``): DQN's learning rate is 5e-4 instead of 1e-4,
+    learning starts after 1 000 steps instead of 5 000, the target net is copied every 1 000 steps
+    instead of 10 000 and the replay holds 50 000 steps (with Table 5.3 as printed, a run of this
+    length would copy its target net a handful of times); A2C keeps Table 5.2 but runs 8 parallel
+    envs per update (``n_steps = 5`` each) and starts from a policy standard deviation of e^−1 ≈ 0.37
+    (``log_std_init = −1``), so that a short run sees enough varied rollouts.
     seeds: default seeds per budget.
-    eval_every: every so many steps the greedy policy flies from the three starts and the best
-    checkpoint so far is kept (most starts reaching the goal, then highest mean return), SB3's
-    ``EvalCallback`` idea; training returns that checkpoint.
+    eval_every: every so many steps the greedy policy flies from the :data:`VALIDATION_STARTS` and
+    the best checkpoint so far is kept (most validation starts reaching the goal, then highest
+    mean return), SB3's ``EvalCallback`` idea; training returns that checkpoint.
+    train_start_jitter_m: training starts are Table 5.1's, their x drawn from ±this many metres
+    (``CityConfig.start_jitter_m``), so that the validation starts are inside the training
+    distribution while never being the evaluation starts themselves.
     """
 
-    dqn_steps: PerBudget[int] = PerBudget(smoke=400, quick=25_000, full=300_000)
-    a2c_steps: PerBudget[int] = PerBudget(smoke=400, quick=150_000, full=300_000)
+    steps: PerBudget[int] = PerBudget(smoke=400, quick=100_000, full=300_000)
     dqn: PerBudget[DQNHyper] = PerBudget(
         smoke=DQNHyper(5e-4, 0.9, 5_000, 32, 100, 0.2, 100),
         quick=DQNHyper(5e-4, 0.9, 50_000, 32, 1_000, 0.2, 1_000),
@@ -109,21 +115,44 @@ class Ch03Config:
     a2c: PerBudget[A2CHyper] = PerBudget(
         smoke=A2CHyper(7e-4, 0.9, 1e-4, n_envs=8, log_std_init=-1.0),
         quick=A2CHyper(7e-4, 0.9, 1e-4, n_envs=8, log_std_init=-1.0),
-        full=A2CHyper(7e-4, 0.9, 1e-4, n_envs=8, log_std_init=-1.0),
+        full=A2CHyper(7e-4, 0.9, 1e-4, n_envs=1, log_std_init=0.0),
     )
     seeds: PerBudget[tuple[int, ...]] = PerBudget(smoke=(0,), quick=(0, 1, 2), full=(0, 1, 2, 3, 4))
     eval_every: PerBudget[int] = PerBudget(smoke=200, quick=2_000, full=10_000)
+    train_start_jitter_m: float = 20.0
+
+    @property
+    def dqn_steps(self) -> PerBudget[int]:
+        """DQN's training steps: the same as A2C's (``steps``)."""
+        return self.steps
+
+    @property
+    def a2c_steps(self) -> PerBudget[int]:
+        """A2C's training steps: the same as DQN's (``steps``)."""
+        return self.steps
+
+
+#: Where the best checkpoint is chosen: inside the training starts' jitter, never an evaluation start.
+VALIDATION_STARTS: tuple[tuple[float, float], ...] = ((10.0, 0.0), (85.0, 0.0), (185.0, 0.0))
 
 
 CONFIG = Ch03Config()
 
 
 # --------------------------------------------------------------------------- env and agents
-def make_env(algorithm: str, start: int | str = "random", omega: Sequence[float] = DEFAULT_OMEGA,
-             scene: Scene | None = None, render_mode: str | None = None) -> ConnectivityCity:
-    """The env an ``algorithm`` ("DQN" or "A2C") flies in."""
+def make_env(algorithm: str, start: int | str | Sequence[float] = "random", omega: Sequence[float] = DEFAULT_OMEGA,
+             scene: Scene | None = None, render_mode: str | None = None,
+             config: CityConfig | None = None) -> ConnectivityCity:
+    """The env an ``algorithm`` ("DQN" or "A2C") flies in (the reproduction's :class:`CityConfig`
+    unless ``config`` is given)."""
     algorithm = _check_algorithm(algorithm)
-    return ConnectivityCity(MODE[algorithm], start=start, omega=omega, scene=scene, render_mode=render_mode)
+    return ConnectivityCity(MODE[algorithm], start=start, omega=omega, scene=scene, render_mode=render_mode,
+                            config=config)
+
+
+def training_config(omega: Sequence[float] = DEFAULT_OMEGA) -> CityConfig:
+    """The env configuration agents train in: the task's, with the start jitter of :class:`Ch03Config`."""
+    return CityConfig(omega1=float(omega[0]), omega2=float(omega[1]), start_jitter_m=CONFIG.train_start_jitter_m)
 
 
 def _check_algorithm(algorithm: str) -> str:
@@ -155,8 +184,8 @@ def build_model(algorithm: str, env: Any, budget: str, seed: int, env_fn: Callab
         if env_fn is None:
             if not isinstance(env, ConnectivityCity):
                 raise ValueError("A2C with n_envs > 1 on another env than ConnectivityCity needs env_fn")
-            omega, scene = (env.config.omega1, env.config.omega2), env.scene
-            env_fn = lambda: make_env("A2C", "random", omega, scene)  # noqa: E731
+            omega, scene, cfg = (env.config.omega1, env.config.omega2), env.scene, env.config
+            env_fn = lambda: make_env("A2C", "random", omega, scene, config=cfg)  # noqa: E731
         env = make_vec_env(env_fn, n_envs=h.n_envs, seed=seed)
     return sb3.A2C("MlpPolicy", env, learning_rate=h.learning_rate, gamma=h.gamma, ent_coef=h.ent_coef,
                    n_steps=h.n_steps, gae_lambda=h.gae_lambda,
@@ -166,7 +195,8 @@ def build_model(algorithm: str, env: Any, budget: str, seed: int, env_fn: Callab
 
 def train_agent(algorithm: str, budget: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA,
                 scene: Scene | None = None, timesteps: int | None = None, progress: bool = False):
-    """Train one agent; returns ``(model, env_params, seconds)``."""
+    """Train one agent; returns ``(model, env_params, seconds)``. ``env_params`` are the task's (the
+    evaluation env's); the training env differs only by ``CONFIG.train_start_jitter_m``."""
     import torch
 
     from navlab.seeding import seed_everything
@@ -174,30 +204,69 @@ def train_agent(algorithm: str, budget: str, seed: int, omega: Sequence[float] =
     torch.set_num_threads(1)
     algorithm = _check_algorithm(algorithm)
     budget = resolve_budget(budget)
-    env = make_env(algorithm, "random", omega, scene)
+    env = make_env(algorithm, "random", omega, scene, config=training_config(omega))
     seed_everything(seed, env)
     model = build_model(algorithm, env, budget, seed)
-    steps = int(timesteps if timesteps is not None else
-                (CONFIG.dqn_steps if algorithm == "DQN" else CONFIG.a2c_steps)(budget))
+    steps = int(timesteps if timesteps is not None else CONFIG.steps(budget))
     t0 = time.perf_counter()
 
     def validation_score(m: Any) -> tuple[float, float]:
-        # starts that reach the goal, then mean return (the thesis has no separate validation set:
-        # these are the three training starts, flown greedily)
-        flights = [fly(m, algorithm, s, omega, scene) for s in range(len(START_POINTS))]
+        # validation starts reaching the goal, then mean return: never the evaluation starts
+        flights = [fly(m, algorithm, s, omega, scene) for s in VALIDATION_STARTS]
         return sum(f["reached_goal"] for f in flights), float(np.mean([f["return"] for f in flights]))
 
     best = BestCheckpointCallback(validation_score, CONFIG.eval_every(budget))
     model.learn(steps, callback=[TqdmCallback(steps, f"{algorithm} seed {seed}", progress), best])
     model.navlab_eval_history = best.history
-    return model, env.params(), time.perf_counter() - t0
+    return model, make_env(algorithm, "random", omega, scene).params(), time.perf_counter() - t0
+
+
+def reward_variant_flights(algorithm: str, budget: str = "quick", seed: int = 0,
+                           omega: Sequence[float] = DEFAULT_OMEGA, progress: bool = False, **config: Any) -> list[dict]:
+    """Train one agent in a variant of the env (``config``: :class:`CityConfig` fields, e.g.
+    ``sinr_reward="literal"``), keep its *final* weights (no checkpoint selection, which would favour a
+    checkpoint that reaches the goal), and fly it greedily from the three starts in that variant.
+
+    Returns one dict per start: ``start``, ``reached_goal``, ``steps``, ``truncated``, ``end`` (m),
+    ``end_to_goal_m``, ``flown_m``, ``return``. At quick this is the evidence in ``docs/ch03.md`` that with
+    Eq. 6 as printed both agents circle next to the goal until the step limit (a few CPU-minutes)."""
+    import torch
+
+    from navlab.seeding import seed_everything
+
+    torch.set_num_threads(1)
+    algorithm = _check_algorithm(algorithm)
+    budget = resolve_budget(budget)
+    train_cfg = CityConfig(omega1=float(omega[0]), omega2=float(omega[1]),
+                           start_jitter_m=CONFIG.train_start_jitter_m, **config)
+    env = make_env(algorithm, "random", omega, config=train_cfg)
+    seed_everything(seed, env)
+    model = build_model(algorithm, env, budget, seed)
+    steps = int(CONFIG.steps(budget))
+    model.learn(steps, callback=TqdmCallback(steps, f"{algorithm} seed {seed} ({config})", progress))
+    out = []
+    for s in range(len(START_POINTS)):
+        e = make_env(algorithm, s, omega, config=replace(train_cfg, start_jitter_m=0.0))
+        obs, info = e.reset(seed=0)
+        done, n, ret, trunc = False, 0, 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, r, term, trunc, info = e.step(action)
+            n, ret, done = n + 1, ret + float(r), term or trunc
+        end = info["position"]
+        out.append({"start": START_LABELS[s], "reached_goal": bool(info["reached_goal"]), "steps": n,
+                    "truncated": bool(trunc), "end": [round(float(v), 1) for v in end],
+                    "end_to_goal_m": float(math.hypot(end[0] - 250.0, end[1] - 500.0)),
+                    "flown_m": float(info["distance_flown"]), "return": ret})
+    return out
 
 
 # --------------------------------------------------------------------------- evaluation
-def fly(model: Any, algorithm: str, start: int, omega: Sequence[float] = DEFAULT_OMEGA,
+def fly(model: Any, algorithm: str, start: int | Sequence[float], omega: Sequence[float] = DEFAULT_OMEGA,
         scene: Scene | None = None) -> dict:
-    """One greedy flight from ``start``; returns path (T, 2) m, sinr (T,) dB, distance (T,) m and
-    the metrics of Tables 5.4–5.6 (SINR over every visited point, the start included)."""
+    """One greedy flight from ``start`` (an index of Table 5.1's starts or a point in m); returns path
+    (T, 2) m, sinr (T,) dB, distance (T,) m and the metrics of Tables 5.4–5.6 (SINR over every
+    visited point, the start included)."""
     env = make_env(algorithm, start, omega, scene)
     obs, info = env.reset(seed=0)
     done = False
@@ -210,8 +279,10 @@ def fly(model: Any, algorithm: str, start: int, omega: Sequence[float] = DEFAULT
     sinr = np.asarray(env.sinr_trace)
     path = np.asarray(env.path)
     dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    label = START_LABELS[env.current_start] if env.current_start is not None else f"[{path[0][0]:g}, {path[0][1]:g}]"
     return {
-        "algorithm": _check_algorithm(algorithm), "start": int(start), "start_label": START_LABELS[start],
+        "algorithm": _check_algorithm(algorithm),
+        "start": int(env.current_start) if env.current_start is not None else -1, "start_label": label,
         "path": path, "sinr": sinr, "distance": dist, "return": ret,
         "reached_goal": bool(info["reached_goal"]), "collisions": int(info["collisions"]),
         "avg_sinr_db": float(sinr.mean()), "best_sinr_db": float(sinr.max()),
@@ -333,6 +404,8 @@ def train(budget: str | None = None, seeds: Sequence[int] | None = None, progres
         model, params, secs = train_agent(algorithm, budget, seed, omega, progress=progress)
         evals = [fly(model, algorithm, s, omega) for s in range(len(START_POINTS))]
         extra = {"train_seconds": round(secs, 1), "timesteps": int(model.num_timesteps),
+                 "train_start_jitter_m": CONFIG.train_start_jitter_m,
+                 "validation_starts": [list(p) for p in VALIDATION_STARTS],
                  "eval_history": model.__dict__.pop("navlab_eval_history", []),
                  "hyperparameters": asdict((CONFIG.dqn if algorithm == "DQN" else CONFIG.a2c)(budget)),
                  "reached_goal": [e["reached_goal"] for e in evals],

@@ -9,14 +9,16 @@ Pipeline, top to bottom:
    buffer's).
 2. :func:`train_agent` runs the curriculum elementary → intermediate → advanced (:data:`CONFIG` per
    budget; at full 120k + 50k + 50k steps), each stage opening with ``random_steps`` uniform actions and no
-   updates (the paper's 10k), Adam, lr 3e-4, γ 0.99; it records the actor loss after every update.
+   updates (the paper's 10k), Adam, lr 3e-4, γ 0.99; it records the actor loss after every update and stores
+   its smoothness statistic plus a binned curve (:func:`compact_history`, at most 400 rows per history).
 3. :func:`evaluate` flies fixed tasks (``reset(seed=EVAL_SEED + k)``: the same goals and start yaws for
    every agent) on the validation maps and returns one row per episode; :func:`summarise` gives ACR, SR, CR,
    NT and SPL (``navlab.metrics.spl``) per agent and map.
 4. :func:`run` builds Tables 1-3 beside the paper's; Table 2 and 3 go through the sweep engine
    (:data:`SWEEP`, ``navlab sweep ch06``); :func:`claims` judges the paper's findings with
    :mod:`navlab.claims`.
-5. :func:`train` (``navlab train ch06``) writes every agent through :mod:`navlab.pretrained`.
+5. :func:`train` (``navlab train ch06``) writes every agent through :mod:`navlab.pretrained`; with ``--ship`` it
+   ships a matching user-trained agent instead of training again (:func:`ship_user_agent`).
 
 ``quick`` shrinks the maps to 0.4 of the paper's size at the same obstacle density (106 m square, goals on
 the boundary of ±48 m) and trains 4k + 1.5k + 1.5k steps: enough to run everything on a laptop, far from the
@@ -116,7 +118,9 @@ CONFIG: PerBudget[Ch06Config] = PerBudget(
 
 
 def default_seeds(budget: str) -> list[int]:
-    return {"smoke": [0], "quick": [0], "full": [0, 1, 2]}[resolve_budget(budget)]
+    """Seeds of ``navlab run/train ch06``: 0 at smoke; 0-2 at quick and full (Table 1 on three seeds; Tables 2-3 on
+    :func:`ablation_seeds`)."""
+    return {"smoke": [0], "quick": [0, 1, 2], "full": [0, 1, 2]}[resolve_budget(budget)]
 
 
 # ---------------------------------------------------------------------------------------------- envs
@@ -213,7 +217,119 @@ def train_agent(name: str, seed: int, budget: str | None = None, progress: bool 
     }
     if isinstance(model.replay_buffer, FPERReplayBuffer):
         extra["buffer_sizes"] = model.replay_buffer.buffer_sizes()
-    return model, extra
+    return model, compact_history(extra)
+
+
+# ---------------------------------------------------------------------------------------------- histories
+HISTORY_POINTS = 400
+"""At most this many rows of each training history go into an agent's record (``compact_history``)."""
+
+
+def roughness(actor_loss: Sequence[Sequence[float]], start: int = 0, stop: float = math.inf) -> float:
+    """Std of the step-to-step change of the actor loss for timesteps in ``[start, stop)`` (Fig. 6's "smoothness").
+
+    ``actor_loss``: the *full* per-update history, rows ``(timestep, loss)``; a record keeps only a binned
+    curve, so the statistic is computed at training time (:func:`compact_history`) and read back with
+    :func:`record_roughness`.
+    """
+    arr = np.asarray([row[1] for row in actor_loss if start <= row[0] < stop], float)
+    return float(np.std(np.diff(arr))) if arr.size > 2 else float("nan")
+
+
+def _bins(n: int, n_bins: int) -> list[np.ndarray]:
+    return [b for b in np.array_split(np.arange(n), min(n, n_bins)) if len(b)]
+
+
+def _sig(x: float, digits: int = 5) -> float | None:
+    return float(f"{x:.{digits}g}") if np.isfinite(x) else None
+
+
+def compact_history(extra: Mapping[str, Any], max_points: int = HISTORY_POINTS) -> dict[str, Any]:
+    """A record's ``extra`` with its training histories bounded to ``max_points`` rows each.
+
+    * ``actor_loss_roughness``: :func:`roughness` of the **full** per-update history, per curriculum stage
+      (``{"elementary": ..., "intermediate": ..., "advanced": ...}``; the smoothness claim uses "advanced");
+      ``actor_loss_updates``: how many updates the full history had.
+    * ``actor_loss``: rows ``[timestep, mean, std]`` of consecutive updates binned within each stage (bins per
+      stage in proportion to its updates; ``timestep`` = the bin's last update; mean to 5 significant digits,
+      std to 3) — at most ``max_points`` rows.
+    * ``train_episodes``: kept as ``[timestep, return, outcome]`` per episode up to ``max_points`` episodes;
+      beyond, binned into ``[last timestep, mean return, fraction of goals reached]`` rows (5 significant digits).
+    * ``history_format`` says which of these forms each key holds.
+
+    Idempotent: an ``extra`` already compacted (it has ``actor_loss_roughness``) is returned unchanged (a copy).
+    """
+    out = dict(extra)
+    if "actor_loss_roughness" in out:
+        return out
+    full = [(int(t), float(a)) for t, a, *_ in out.get("actor_loss", [])]
+    starts = [int(s) for s in out.get("stage_start", [0])] or [0]
+    names = list(out.get("curriculum", [])) or [f"stage{i}" for i in range(len(starts))]
+    edges = starts[1:] + [math.inf]
+    rough = {n: roughness(full, a, b) for n, a, b in zip(names, starts, edges)}
+    out["actor_loss_roughness"] = {n: (v if np.isfinite(v) else None) for n, v in rough.items()}
+    out["actor_loss_updates"] = len(full)
+    rows: list[list[Any]] = []
+    t = np.asarray([r[0] for r in full], float)
+    a = np.asarray([r[1] for r in full], float)
+    for lo, hi in zip(starts, edges):
+        idx = np.flatnonzero((t >= lo) & (t < hi))
+        if not len(idx):
+            continue
+        n_bins = max(1, int(max_points * len(idx) / max(len(full), 1)))
+        for b in _bins(len(idx), n_bins):
+            sel = idx[b]
+            rows.append([int(t[sel[-1]]), _sig(a[sel].mean()), _sig(a[sel].std(), 3)])
+    out["actor_loss"] = rows[:max_points]
+    eps = list(out.get("train_episodes", []))
+    fmt = {"actor_loss": f"[timestep, mean, std] of consecutive updates binned within each stage, <= {max_points} rows; "
+                         "full history summarised in actor_loss_roughness"}
+    if len(eps) > max_points:
+        out["train_episodes"] = [[int(eps[b[-1]][0]), _sig(float(np.mean([eps[i][1] for i in b]))),
+                                  _sig(float(np.mean([eps[i][2] == "target_reached" for i in b])), 3)]
+                                 for b in _bins(len(eps), max_points)]
+        fmt["train_episodes"] = f"[last timestep, mean return, fraction reaching the goal] per bin of {len(eps)} episodes"
+    else:
+        out["train_episodes"] = [list(e) for e in eps]
+        fmt["train_episodes"] = "[timestep, return, outcome] per episode"
+    out["history_format"] = fmt
+    return out
+
+
+def record_roughness(extra: Mapping[str, Any], stage: str = "advanced") -> float:
+    """The actor-loss roughness of ``stage`` from a record's ``extra`` (stored statistic, else the full history)."""
+    stored = extra.get("actor_loss_roughness")
+    if stored is not None:
+        v = stored.get(stage)
+        return float(v) if v is not None else float("nan")
+    names = list(extra.get("curriculum", CURRICULUM))
+    starts = list(extra.get("stage_start", [0]))
+    i = names.index(stage) if stage in names else len(starts) - 1
+    stop = starts[i + 1] if i + 1 < len(starts) else math.inf
+    return roughness(extra.get("actor_loss", []), starts[i], stop)
+
+
+def compact_records(source: str = "shipped", max_points: int = HISTORY_POINTS) -> list[Path]:
+    """Rewrite the ch06 records (``.json``) of ``source`` ("shipped"/"user") with bounded histories.
+
+    The agents' ``.zip`` files are not touched; every other key of a record stays as it is. Command:
+    ``python -m navlab.experiments.ch06 compact-records [--source user]``. Returns the rewritten paths.
+    """
+    import json
+
+    from navlab.fileio import atomic_write_text
+    from navlab.pretrained import list_pretrained
+
+    written = []
+    for rec in list_pretrained(CHAPTER, source=source):
+        path = rec.path.with_suffix(".json")
+        meta = json.loads(path.read_text())
+        if "actor_loss_roughness" in meta.get("extra", {}):
+            continue
+        meta["extra"] = compact_history(meta["extra"], max_points)
+        atomic_write_text(path, json.dumps(meta, indent=2, sort_keys=True) + "\n")
+        written.append(path)
+    return written
 
 
 def file_name(name: str, seed: int) -> str:
@@ -285,7 +401,11 @@ def with_paper(ours: pd.DataFrame, paper: pd.DataFrame, keys: Sequence[str]) -> 
     """Our rows beside the paper's (columns suffixed ``_paper``); paper-only rows (YOPO, EGO-Planner) kept."""
     cols = ["ACR", "SR", "CR", "NT", "SPL"]
     p = paper.rename(columns={c: f"{c}_paper" for c in cols})
-    return p.merge(ours, on=list(keys), how="outer", sort=False)
+    out = p.merge(ours, on=list(keys), how="outer", sort=False)
+    # rows in the paper's order (then any row of ours the paper lacks): outer merges may sort the keys
+    rank = {tuple(k): i for i, k in enumerate(p[list(keys)].itertuples(index=False, name=None))}
+    pos = [rank.get(tuple(k), len(rank) + i) for i, k in enumerate(out[list(keys)].itertuples(index=False, name=None))]
+    return out.iloc[np.argsort(pos, kind="stable")].reset_index(drop=True)
 
 
 def quality_floor(model: Any, name: str, budget: str, episodes: int = 5) -> dict:
@@ -315,21 +435,32 @@ def agent_quality(record: Any, episodes: int) -> float:
 
 # ---------------------------------------------------------------------------------------------- sweep
 def sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str] | None = None) -> list[SweepRun]:
-    """Table 2's ablations and Table 3's θ_obs values (SaferSAC itself once), per seed, on Map 2."""
-    names = list(dict.fromkeys(TABLE2_AGENTS + TABLE3_AGENTS))
+    """Every agent of Tables 1-3 per seed (:func:`agents_for_seed`), or the ``agents`` option's subset.
+
+    ``navlab sweep ch06 --budget full --seeds 0-2 --n-jobs 2`` enumerates the full set: 11 agents × 3 seeds.
+    Each run trains its agent into the store if it is missing (:func:`get_agent`) and evaluates it;
+    finished runs are skipped on a rerun (one JSON result per run), and an agent trained by a run that
+    died during evaluation is loaded, not retrained.
+    """
+    names = _table_agents()
     which = (options or {}).get("agents")
     if which:
         unknown = sorted(set(which.split(",")) - set(names))
         if unknown:
             raise ValueError(f"unknown agents {unknown}; choose from {', '.join(names)}")
-        names = which.split(",")
-    return [SweepRun(f"{n}_s{s}_{budget}", {"agent": n, "seed": int(s), "budget": budget}) for s in seeds for n in names]
+        chosen = which.split(",")
+    return [SweepRun(f"{n}_s{s}_{budget}", {"agent": n, "seed": int(s), "budget": budget})
+            for s in seeds for n in (chosen if which else agents_for_seed(budget, int(s)))]
 
 
 def sweep_run_one(params: Mapping[str, Any]) -> dict:
-    """One sweep run: get (or train) the agent, evaluate it on Map 2; the episode rows as JSON."""
-    model, record = get_agent(params["agent"], int(params["seed"]), params["budget"])
-    ep = evaluate(model, params["agent"], "map2", CONFIG(params["budget"]).eval_episodes, params["budget"])
+    """One sweep run: get (or train) the agent and evaluate it (Table 1's methods on all three maps, the
+    ablation/θ_obs agents on Map 2); the episode rows as JSON."""
+    name, budget = params["agent"], params["budget"]
+    model, record = get_agent(name, int(params["seed"]), budget)
+    maps = VALIDATION if name in TABLE1_AGENTS else ("map2",)
+    ep = pd.concat([evaluate(model, name, level, CONFIG(budget).eval_episodes, budget) for level in maps],
+                   ignore_index=True)
     ep["seed"] = int(params["seed"])
     return {"episodes": ep.to_dict(orient="list"), "budget_trained": record.budget, "source": record.source}
 
@@ -340,7 +471,7 @@ def sweep_summarise(results: list[dict]) -> pd.DataFrame:
 
 
 SWEEP = Sweep(runs=sweep_runs, run_one=sweep_run_one,
-              options={"agents": "comma-separated subset of the ablation/θ_obs agents"}, summarise=sweep_summarise)
+              options={"agents": "comma-separated subset of the agents (default: all of Tables 1-3)"}, summarise=sweep_summarise)
 
 
 # ---------------------------------------------------------------------------------------------- claims
@@ -349,18 +480,45 @@ def _rates(episodes: pd.DataFrame, agent: str, level: str = "map2") -> tuple[int
     return int(g["success"].sum()), len(g)
 
 
-def roughness(actor_loss: Sequence[Sequence[float]], start: int = 0) -> float:
-    """Std of the step-to-step change of the actor loss after timestep ``start`` (Fig. 6's "smoothness")."""
-    arr = np.asarray([a for t, a in actor_loss if t >= start], float)
-    return float(np.std(np.diff(arr))) if arr.size > 2 else float("nan")
+def _seed_rates(episodes: pd.DataFrame, agent: str, level: str = "map2") -> list[float]:
+    """Success rate (%) of ``agent`` on ``level`` per seed (one value when the episodes carry no seed)."""
+    g = episodes[(episodes["agent"] == agent) & (episodes["map"] == level)]
+    if not len(g):
+        return []
+    if "seed" not in g:
+        return [100 * float(g["success"].mean())]
+    return [100 * float(v) for v in g.groupby("seed")["success"].mean()]
 
 
-def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = ()) -> pd.DataFrame:
+def sr_greater(episodes: pd.DataFrame, a: str, b: str, level: str = "map2") -> C.Decision:
+    """Is ``a``'s success rate on ``level`` above ``b``'s beyond *both* kinds of noise?
+
+    ``yes`` (``no``) only when the pooled Wilson 95 % intervals (:func:`navlab.claims.rate_greater`) and the
+    per-seed ranges mean ± std (:func:`navlab.claims.greater`, at least 2 seeds each) both say so; otherwise
+    ``undetermined``. So one seed never decides, however far apart its two rates are.
+    """
+    na, nb = AGENTS[a].label, AGENTS[b].label
+    pooled = C.rate_greater(*_rates(episodes, a, level), *_rates(episodes, b, level), names=(na, nb))
+    ra, rb = _seed_rates(episodes, a, level), _seed_rates(episodes, b, level)
+    per_seed = (C.greater(ra, rb, names=(f"{na} SR %", f"{nb} SR %"), fmt="{:.1f}") if ra and rb
+                else C.undetermined("no episodes"))
+    holds = pooled.holds if pooled.holds == per_seed.holds and pooled.holds in ("yes", "no") else "undetermined"
+    rule = ("rule: pooled Wilson 95 % intervals apart AND per-seed SR ranges (mean ± std, >= 2 seeds) apart, "
+            "in the same direction")
+    return C.Decision(holds, f"{rule}; pooled: {pooled.holds}, {pooled.evidence.split('; ', 1)[-1]}"
+                             f"; per seed: {per_seed.holds}, {per_seed.evidence.split('; ', 1)[-1]}")
+
+
+def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = (),
+           ablation_episodes: pd.DataFrame | None = None) -> pd.DataFrame:
     """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed).
 
+    ``ablation_episodes`` (default ``episodes``): the Map-2 episodes Tables 2-3 use, on :func:`ablation_seeds`
+    (SaferSAC's own row restricted to the same seeds). Success-rate comparisons use :func:`sr_greater`.
     A claim whose agents are not all available is ``undetermined`` and names the missing agents."""
     rows = []
     have = set(episodes["agent"]) if len(episodes) else set()
+    abl = episodes if ablation_episodes is None else ablation_episodes
 
     def need(names: Sequence[str]) -> str | None:
         lack = [n for n in names if n not in have]
@@ -377,36 +535,38 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
                 ("SaferSAC navigates faster than SAC (NT ratio < 1)", "Table 1", TABLE1_AGENTS))]])
     per_map = {}
     for level in VALIDATION:
-        a, b, c = (_rates(episodes, n, level) for n in TABLE1_AGENTS)
-        per_map[MAP_LABELS[level]] = C.combine([C.rate_greater(*a, *b, names=("SaferSAC", "SAC")),
-                                                C.rate_greater(*b, *c, names=("SAC", "TD3"))])
+        per_map[MAP_LABELS[level]] = C.combine({"SaferSAC > SAC": sr_greater(episodes, "safersac", "sac", level),
+                                                "SAC > TD3": sr_greater(episodes, "sac", "td3", level)})
     s = summarise(episodes[episodes["agent"].isin(TABLE1_AGENTS)])
-    ours = "; ".join(f"{m}: " + ", ".join(f"{r.method} {r.SR:.0f} %" for r in s[s["map"] == m].itertuples())
-                     for m in per_map)
+    n_seeds = episodes["seed"].nunique() if "seed" in episodes else 1
+    ours = f"{n_seeds} seed(s) pooled; " + "; ".join(
+        f"{m}: " + ", ".join(f"{r.method} {r.SR:.0f} %" for r in s[s["map"] == m].itertuples()) for m in per_map)
     rows.append(C.claim("Success rate SaferSAC > SAC > TD3 on every validation map", "Table 1: e.g. Map 2 93.3 > 63.3 > 56.7 %",
                         ours, C.combine(per_map, what="maps")))
-    # 2. AASP costs most, then FPER, then SI
-    k = {n: _rates(episodes, n) for n in TABLE2_AGENTS}
-    order = C.undetermined(need(TABLE2_AGENTS)) if need(TABLE2_AGENTS) else C.combine([C.rate_greater(*k["safersac"], *k["safersac_wo_si"], names=("SaferSAC", "w/o SI")),
-                       C.rate_greater(*k["safersac_wo_si"], *k["safersac_wo_fper"], names=("w/o SI", "w/o FPER")),
-                       C.rate_greater(*k["safersac_wo_fper"], *k["safersac_wo_aasp"], names=("w/o FPER", "w/o AASP"))])
+    # 2. AASP costs most, then FPER, then SI (Map 2, ablation seeds)
+    k = {n: _rates(abl, n) for n in TABLE2_AGENTS}
+    abl_seeds = sorted(abl["seed"].unique()) if "seed" in abl and len(abl) else []
+    seeds_txt = f" (seeds {', '.join(map(str, abl_seeds))})" if abl_seeds else ""
+    order = C.undetermined(need(TABLE2_AGENTS)) if need(TABLE2_AGENTS) else C.combine(
+        {"full > w/o SI": sr_greater(abl, "safersac", "safersac_wo_si"),
+         "w/o SI > w/o FPER": sr_greater(abl, "safersac_wo_si", "safersac_wo_fper"),
+         "w/o FPER > w/o AASP": sr_greater(abl, "safersac_wo_fper", "safersac_wo_aasp")})
     rows.append(C.claim("Removing AASP costs most success, then FPER, then SI (Map 2)",
                         "Table 2: SR 93.3 (full) > 90.0 (w/o SI) > 83.3 (w/o FPER) > 63.3 % (w/o AASP)",
-                        ", ".join(f"{AGENTS[n].label} {C.fmt_rate(*k[n])}" for n in TABLE2_AGENTS), order))
-    # 3. θ_obs = 8 m is best
-    kt = {n: _rates(episodes, n) for n in TABLE3_AGENTS}
-    best = C.undetermined(need(TABLE3_AGENTS)) if need(TABLE3_AGENTS) else C.combine([C.rate_greater(*kt["safersac"], *kt[n], names=("θ=8", AGENTS[n].label)) for n in TABLE3_AGENTS
-                      if n != "safersac"])
+                        ", ".join(f"{AGENTS[n].label} {C.fmt_rate(*k[n])}" for n in TABLE2_AGENTS) + seeds_txt, order))
+    # 3. θ_obs = 8 m is best (Map 2, ablation seeds)
+    kt = {n: _rates(abl, n) for n in TABLE3_AGENTS}
+    best = C.undetermined(need(TABLE3_AGENTS)) if need(TABLE3_AGENTS) else C.combine(
+        {AGENTS[n].label: sr_greater(abl, "safersac", n) for n in TABLE3_AGENTS if n != "safersac"}, what="θ values")
     rows.append(C.claim("θ_obs = 8 m gives the highest success rate (an inverted U over 5-10 m)",
                         "Table 3: SR 50.0, 66.7, 70.0, 93.3, 83.3, 76.7 % for θ = 5..10 m",
-                        ", ".join(f"{int(t)} m: {100 * kt[n][0] / max(kt[n][1], 1):.0f} %" for t, n in zip(THETAS, TABLE3_AGENTS)),
-                        best))
+                        ", ".join(f"{int(t)} m: {100 * kt[n][0] / max(kt[n][1], 1):.0f} %" for t, n in zip(THETAS, TABLE3_AGENTS))
+                        + seeds_txt, best))
     # 4. actor loss smoothest (last stage, per seed)
-    rough = {n: [roughness(r.extra.get("actor_loss", []), r.extra.get("stage_start", [0])[-1]) for r in records.get(n, [])]
-             for n in TABLE1_AGENTS}
+    rough = {n: [record_roughness(r.extra) for r in records.get(n, [])] for n in TABLE1_AGENTS}
     if all(len(v) and np.isfinite(v).any() for v in rough.values()):
-        dec = C.combine([C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label), higher_is_better=False)
-                         for n in ("sac", "td3")])
+        dec = C.combine({f"vs {AGENTS[n].label}": C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label),
+                                                             higher_is_better=False) for n in ("sac", "td3")})
         ours = ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items())
     else:
         dec, ours = C.undetermined("no training histories recorded"), "n/a"
@@ -442,10 +602,31 @@ def available_agent(name: str, seed: int, budget: str) -> Any | None:
     return rec
 
 
+def seed_spread(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Std over seeds of each metric per agent and map (``ACR_sd`` ... ``SPL_sd``) and the number of seeds.
+
+    Each seed is summarised on its own (:func:`summarise`), then the per-seed values' sample std (ddof=1) is
+    taken; NaN for one seed. With the same tasks per seed the pooled ACR, SR, CR and SPL equal the means of the
+    per-seed values, so a Table 1 cell reads "pooled (= mean over seeds) ± std over seeds".
+    """
+    cols = ["ACR", "SR", "CR", "NT", "SPL"]
+    if not len(episodes) or "seed" not in episodes:
+        return pd.DataFrame(columns=["agent", "map", "seeds"] + [f"{c}_sd" for c in cols])
+    per_seed = pd.concat([summarise(g).assign(seed=s) for s, g in episodes.groupby("seed")], ignore_index=True)
+    out = per_seed.groupby(["agent", "map"], sort=False).agg(
+        seeds=("seed", "nunique"), **{f"{c}_sd": (c, lambda v: float(np.std(v, ddof=1)) if len(v) > 1 else np.nan)
+                                      for c in cols}).reset_index()
+    return out
+
+
 def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
-        sweep_dir: str | Path | None = None, n_jobs: int = 1, train_missing: bool = True) -> ExperimentResult:
+        sweep_dir: str | Path | None = None, n_jobs: int = 1, train_missing: bool = True,
+        table23_seeds: Sequence[int] | None = None) -> ExperimentResult:
     """Tables 1-3 (ours beside the paper's), training curves, claims.
 
+    Table 1 uses every seed of ``seeds`` (rates pooled over seeds with Wilson intervals, plus the std over
+    seeds); Tables 2-3 use ``table23_seeds`` (default: the seeds of ``seeds`` in :func:`ablation_seeds`,
+    else the first seed), SaferSAC's Map-2 row included, so every row of a table has the same seeds.
     Agents come from the pretrained store (user-trained first, then shipped) or, with ``train_missing``, are
     trained on the spot; without it a missing agent's rows are left out and the claims that need it say so.
     Tables 2-3 run through the sweep engine into ``sweep_dir`` (a temporary folder by default).
@@ -455,12 +636,17 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
 
     budget = resolve_budget(budget)
     seeds = list(seeds) if seeds is not None else default_seeds(budget)
+    if table23_seeds is None:
+        table23_seeds = [s for s in seeds if s in ablation_seeds(budget)] or seeds[:1]
+    t23 = [int(s) for s in table23_seeds]
     cfg = CONFIG(budget)
     result = ExperimentResult(CHAPTER, budget, seeds)
     frames, records = [], {n: [] for n in _table_agents()}
     paths: dict = {}
     missing: list[str] = []
-    usable = {(n, s): train_missing or available_agent(n, s, budget) is not None for n in _table_agents() for s in seeds}
+    wanted_pairs = [(n, s) for s in seeds for n in TABLE1_AGENTS] + \
+                   [(n, s) for s in t23 for n in _table_agents() if n not in TABLE1_AGENTS]
+    usable = {(n, s): train_missing or available_agent(n, s, budget) is not None for n, s in wanted_pairs}
     for seed in seeds:
         for name in TABLE1_AGENTS:
             if not usable[(name, seed)]:
@@ -477,9 +663,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(sweep_dir) if sweep_dir is not None else Path(tmp)
         runs = []
-        for r in sweep_runs(budget, seeds):
-            if r.params["agent"] == "safersac":
-                continue  # evaluated on Map 2 above
+        for r in sweep_runs(budget, t23, {"agents": ",".join(n for n in _table_agents() if n not in TABLE1_AGENTS)}):
             if usable[(r.params["agent"], r.params["seed"])]:
                 runs.append(r)
             else:
@@ -491,58 +675,109 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
                 frames.append(pd.DataFrame(res["result"]["episodes"]))
     for name in _table_agents():
         if name not in TABLE1_AGENTS:
-            for seed in seeds:
+            for seed in t23:
                 rec = available_agent(name, seed, budget)
                 if rec is not None:
                     records[name].append(rec)
     episodes = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
         columns=["agent", "map", "episode", "return", "outcome", "success", "collision", "time", "shortest", "path",
                  "min_clearance", "seed"])
-    summary = summarise(episodes) if len(episodes) else pd.DataFrame(
-        columns=["agent", "method", "map", "episodes", "ACR", "SR", "SR_low", "SR_high", "CR", "NT", "SPL"])
-    t1 = summary[summary["agent"].isin(TABLE1_AGENTS)]
+    abl = episodes[episodes["seed"].isin(t23) & (episodes["map"] == "map2")]
+    empty = pd.DataFrame(columns=["agent", "method", "map", "episodes", "ACR", "SR", "SR_low", "SR_high", "CR", "NT",
+                                  "SPL"])
+    t1_eps = episodes[episodes["agent"].isin(TABLE1_AGENTS)]
+    t1 = summarise(t1_eps) if len(t1_eps) else empty.copy()
+    t1 = t1.merge(seed_spread(t1_eps), on=["agent", "map"], how="left") if len(t1) else t1
     result.tables["table1_vs_paper"] = with_paper(t1.drop(columns="agent"), papers.table(STUDY, "table1"), ["map", "method"])
-    t2 = summary[summary["agent"].isin(TABLE2_AGENTS) & (summary["map"] == "Map 2")].copy()
+    s23 = summarise(abl) if len(abl) else empty.copy()
+    t2 = s23[s23["agent"].isin(TABLE2_AGENTS)].copy()
     result.tables["table2_vs_paper"] = with_paper(t2.drop(columns=["agent", "map"]), papers.table(STUDY, "table2"),
                                                   ["method"])
-    t3 = summary[summary["agent"].isin(TABLE3_AGENTS) & (summary["map"] == "Map 2")].copy()
+    t3 = s23[s23["agent"].isin(TABLE3_AGENTS)].copy()
     t3["theta_obs"] = [AGENTS[a].theta_obs for a in t3["agent"]]
     result.tables["table3_vs_paper"] = with_paper(t3.drop(columns=["agent", "map", "method"]),
                                                   papers.table(STUDY, "table3").astype({"theta_obs": float}), ["theta_obs"])
+    summary = summarise(episodes) if len(episodes) else empty.copy()
     result.tables["episodes"] = episodes
     result.tables["training"] = pd.DataFrame([{"agent": n, "seed": r.seed, "budget": r.budget, "source": r.source,
                                                "train_seconds": r.extra.get("train_seconds"),
-                                               "steps_per_second": r.extra.get("steps_per_second")}
+                                               "steps_per_second": r.extra.get("steps_per_second"),
+                                               "actor_loss_roughness": record_roughness(r.extra)}
                                               for n, rs in records.items() for r in rs],
                                              columns=["agent", "seed", "budget", "source", "train_seconds",
-                                                      "steps_per_second"])
+                                                      "steps_per_second", "actor_loss_roughness"])
     result.figures["training_curves"] = plots.training_curves({n: records[n] for n in TABLE1_AGENTS})
     result.figures["actor_loss"] = plots.actor_loss({n: records[n] for n in TABLE1_AGENTS})
-    result.figures["sr_tables"] = plots.sr_bars(summary, [AGENTS[n].label for n in TABLE1_AGENTS],
+    result.figures["sr_tables"] = plots.sr_bars(t1, [AGENTS[n].label for n in TABLE1_AGENTS],
                                                 papers.table(STUDY, "table1"))
-    result.extra.update(records=records, paths=paths, summary=summary, missing=missing)
-    result.claims = claims(episodes, records, missing)
+    result.extra.update(records=records, paths=paths, summary=summary, missing=missing, table1_seeds=seeds,
+                        table23_seeds=t23)
+    result.claims = claims(episodes, records, missing, ablation_episodes=abl)
     return result
+
+
+def ablation_seeds(budget: str | None = None) -> list[int]:
+    """Seeds of Tables 2-3 (ablations, θ_obs): seed 0 only at smoke and quick, 0-2 at full.
+
+    At quick the eight ablation/θ_obs agents cost ≈ 100 min of the loaded 2-core box per seed, so only
+    Table 1's three methods get seeds 1-2 (``navlab train ch06 --budget quick --seed 1-2`` trains just those);
+    at full every agent gets three seeds.
+    """
+    return {"smoke": [0], "quick": [0], "full": [0, 1, 2]}[resolve_budget(budget)]
+
+
+def agents_for_seed(budget: str, seed: int) -> list[str]:
+    """The agents :func:`train` makes for ``seed``: all of Tables 1-3 on :func:`ablation_seeds`, else Table 1's."""
+    return _table_agents() if seed in ablation_seeds(budget) else list(TABLE1_AGENTS)
+
+
+def _usable(rec: Any, name: str, budget: str) -> bool:
+    from navlab.pretrained import diff_params
+
+    return (rec is not None and rec.budget == budget
+            and not diff_params(rec.env_params, recorded_env_params(AGENTS[name], CONFIG(budget))))
+
+
+def ship_user_agent(rec: Any, command: str) -> Path:
+    """Copy a user-trained agent into the shipped set through the store (``save_pretrained(..., ship=True)``).
+
+    The model is loaded (after the env-parameter check) and saved again; its record keeps the command, seed,
+    budget and env parameters that produced it, its histories are compacted (:func:`compact_history`), and
+    ``extra["shipped"]`` notes the shipping command and where the agent came from.
+    """
+    from navlab.pretrained import load_record_model
+
+    name = rec.name.rsplit("_s", 1)[0]
+    model = load_record_model(rec, recorded_env_params(AGENTS[name], CONFIG(rec.budget)))
+    extra = compact_history(rec.extra)
+    extra["shipped"] = {"command": command, "from": f"results/pretrained/{CHAPTER}/{rec.path.name}"}
+    return save_pretrained(model, CHAPTER, rec.name, command=rec.command, seed=rec.seed, budget=rec.budget,
+                           env_params=rec.env_params, extra=extra, ship=True)
 
 
 def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch06",
           ship: bool = False, force: bool = False, agents: Sequence[str] | None = None) -> list[Path]:
-    """Train (and record) every agent of Tables 1-3 for each seed; returns the ``.zip`` paths.
+    """Train (and record) the agents of Tables 1-3 for each seed; returns the ``.zip`` paths.
 
+    ``agents`` defaults to :func:`agents_for_seed` (at quick, seeds other than 0 train Table 1's three methods).
     Resumable: an agent already recorded in the target folder at this budget with these env parameters is
-    kept (``force=True`` retrains it).
+    kept (``force=True`` retrains it). With ``ship=True`` a matching user-trained agent (same budget, same
+    env parameters) is shipped as it is (:func:`ship_user_agent`) instead of being trained again.
     """
-    from navlab.pretrained import diff_params, find_pretrained as _find
+    from navlab.pretrained import find_pretrained as _find
 
     budget = resolve_budget(budget)
     written = []
     for seed in seeds:
-        for name in (agents or _table_agents()):
+        for name in (agents or agents_for_seed(budget, seed)):
             spec, cfg = AGENTS[name], CONFIG(budget)
             rec = _find(CHAPTER, file_name(name, seed), "shipped" if ship else "user")
-            if (rec is not None and not force and rec.budget == budget
-                    and not diff_params(rec.env_params, recorded_env_params(spec, cfg))):
+            if not force and _usable(rec, name, budget):
                 written.append(rec.path)
+                continue
+            user = _find(CHAPTER, file_name(name, seed), "user") if ship else None
+            if not force and _usable(user, name, budget):
+                written.append(ship_user_agent(user, command))
                 continue
             model, extra = train_agent(name, seed, budget, progress)
             extra["quality_floor"] = quality_floor(model, name, budget)
@@ -564,3 +799,24 @@ EXPERIMENT = Experiment(
     key_figures=("training_curves", "sr_tables"),
     agent_quality=agent_quality,
 )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m navlab.experiments.ch06 compact-records [--source shipped|user]``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m navlab.experiments.ch06")
+    sub = ap.add_subparsers(dest="command", required=True)
+    cp = sub.add_parser("compact-records", help="bound the training histories stored in ch06 agent records")
+    cp.add_argument("--source", choices=("shipped", "user"), default="shipped")
+    cp.add_argument("--max-points", type=int, default=HISTORY_POINTS)
+    args = ap.parse_args(argv)
+    paths = compact_records(args.source, args.max_points)
+    for path in paths:
+        print(f"rewrote {path}")
+    print(f"{len(paths)} record(s) compacted ({args.source})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

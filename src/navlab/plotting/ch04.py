@@ -12,7 +12,8 @@ from matplotlib.figure import Figure
 
 from navlab.envs.usv.draw import draw_episode  # the env draws its own frame; the figures reuse it
 
-__all__ = ["draw_episode", "trajectories", "boxplots", "speed_clearance", "ttc_pet", "reward_field"]
+__all__ = ["draw_episode", "trajectories", "boxplots", "speed_clearance", "ttc_pet", "reward_field", "side_by_side_figure",
+           "success_rates", "training_curves"]
 
 MARKERS = {"1": "o", "2": "^", "3": "s"}  # gamma_OA index -> marker (as the paper's symbols)
 COLOURS = {"1": "tab:red", "2": "tab:green", "3": "tab:blue"}  # gamma_TC index -> colour
@@ -170,5 +171,47 @@ def success_rates(episodes: pd.DataFrame, names: Sequence[str] | None = None, ou
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title or f"{outcome} per agent; n = {min(n) if n else 0}–{max(n) if n else 0} episodes", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def training_curves(curves: pd.DataFrame, metric: str = "success", title: str = "") -> Figure:
+    """PPO training curves with their spread over seeds: one panel per γ_OA row of the grid
+    (C_1_*, C_2_*, C_3_*), one line per agent coloured by γ_TC (red 0.025, green 0.05, blue 0.1).
+
+    ``curves`` has columns ``name, seed, timestep`` and ``metric`` (``"success"``: success rate on the
+    validation variations, ``"return"``: mean return), as :func:`navlab.experiments.ch04.training_curves`
+    returns. The line is the mean over seeds at each evaluation, the band mean ± std (with two or
+    more seeds), and the legend gives the number of seeds."""
+    if metric not in ("success", "return"):
+        raise ValueError(f"metric must be 'success' or 'return', got {metric!r}")
+    fig = Figure(figsize=(12, 3.4))
+    axes = fig.subplots(1, 3, sharey=True)
+    if curves is None or not len(curves):
+        for ax in axes:
+            ax.text(0.5, 0.5, "no training curve recorded", ha="center", va="center", transform=ax.transAxes)
+        fig.suptitle(title)
+        return fig
+    for k, (ax, row) in enumerate(zip(axes, "123")):
+        names = sorted({n for n in curves["name"] if n.split("_")[1] == row})
+        for name in names:
+            g = curves[curves["name"] == name]
+            stats = g.groupby("timestep")[metric].agg(["mean", "std", "count"]).reset_index()
+            y = stats["mean"] * (100.0 if metric == "success" else 1.0)
+            s = stats["std"].fillna(0.0) * (100.0 if metric == "success" else 1.0)
+            colour = _style(name)[1]
+            n_seeds = g["seed"].nunique()
+            ax.plot(stats["timestep"], y, color=colour, marker=MARKERS[row], ms=3, label=f"{name} (n={n_seeds})")
+            if n_seeds >= 2:
+                ax.fill_between(stats["timestep"], y - s, y + s, color=colour, alpha=0.15, linewidth=0)
+        ax.set_title(f"γ_OA = {[0.1, 1, 5][k]} (C_{row}_*)", fontsize=9)
+        ax.set_xlabel("PPO timesteps")
+        ax.grid(alpha=0.3)
+        if names:
+            ax.legend(fontsize=7)
+    axes[0].set_ylabel("validation success (%)" if metric == "success" else "validation mean return")
+    if metric == "success":
+        axes[0].set_ylim(-3, 103)
+    fig.suptitle(title or "PPO training curves (mean ± std over seeds)")
     fig.tight_layout()
     return fig

@@ -46,20 +46,32 @@ def training_curves(records: Mapping[str, Sequence[Any]], title: str = "training
     return fig
 
 
-def actor_loss(records: Mapping[str, Sequence[Any]], title: str = "actor loss per update (ours; cf. Fig. 6)") -> Figure:
+def actor_loss(records: Mapping[str, Sequence[Any]], title: str = "actor loss over training (ours; cf. Fig. 6)") -> Figure:
+    """Actor loss against training step per agent, stage borders dashed.
+
+    A record's ``extra["actor_loss"]`` is either the full history (rows ``[t, loss]``) or, as stored since the
+    histories are compacted, binned rows ``[t, mean, std]``: then the mean is the line and ± std the band.
+    """
     fig = Figure(figsize=(7, 3.6))
     ax = fig.add_subplot(111)
     for name, recs in records.items():
         for i, r in enumerate(recs):
-            a = np.asarray(r.extra.get("actor_loss", []), float).reshape(-1, 2)
-            if len(a):
-                ax.plot(a[:, 0], a[:, 1], color=COLORS.get(name), lw=0.6, alpha=0.9 if i == 0 else 0.4,
-                        label=r.extra.get("label", name) if i == 0 else None)
+            rows = r.extra.get("actor_loss", [])
+            width = len(rows[0]) if len(rows) else 2
+            a = np.asarray(rows, float).reshape(-1, width)
+            if not len(a):
+                continue
+            ax.plot(a[:, 0], a[:, 1], color=COLORS.get(name), lw=0.8, alpha=0.9 if i == 0 else 0.4,
+                    label=r.extra.get("label", name) if i == 0 else None)
+            if width >= 3:
+                sd = np.nan_to_num(a[:, 2])
+                ax.fill_between(a[:, 0], a[:, 1] - sd, a[:, 1] + sd, color=COLORS.get(name), alpha=0.15 if i == 0 else 0.07,
+                                lw=0)
         if recs:
             for s in recs[0].extra.get("stage_start", [])[1:]:
                 ax.axvline(s, color="0.5", ls="--", lw=0.8)
     ax.set_xlabel("training step")
-    ax.set_ylabel("actor loss")
+    ax.set_ylabel("actor loss (bin mean ± std)")
     ax.set_title(title)
     _legend(ax)
     fig.tight_layout()

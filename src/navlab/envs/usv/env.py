@@ -3,20 +3,26 @@
 * Agent step ``dt_agent = 1 s`` (the study's step budget counts 300 steps per CA1 episode);
   the physics runs ``n_substeps = 5`` substeps of 0.2 s, applying damping, thrust and
   disturbance forces at each.
-* Action (Eq. 2): with ``allocation="slsqp"`` the agent commands a body-frame wrench
-  ``[X, Y, N]`` in [-1, 1]^3, scaled by ``tau_max`` and allocated to the T1 thrusters by Eq. 1;
-  with ``allocation="direct"`` it commands the three thrusters' forces directly
-  ([-1, 1] -> [u_min, u_max], azimuths held at 0), as the paper allows.
+* Action (Eq. 2): by default (``allocation="qp"``) the agent commands a body-frame wrench
+  ``[X, Y, N]`` in [-1, 1]^3, scaled by ``tau_max`` (400 N, 250 N, 400 N m) and allocated to the T1
+  thrusters by Eq. 1 (Table A1's bounds, azimuth rate included), solved by the cheap
+  :class:`~navlab.envs.usv.allocation.QPAllocator`; ``allocation="slsqp"`` gives the same action
+  meaning with the paper's SLSQP solver (~10x slower env); ``allocation="direct"`` is the documented
+  faster option in which the agent commands the three thrusters' forces directly
+  ([-1, 1] -> [u_min, u_max], azimuths held at 0), which the paper mentions as the alternative.
 * Observation (Eqs. 3-8): ``[d_T, psi_T]`` and, for each obstacle slot, ``[d_O, psi_O, v_O,
   chi_O, zeta_O]``; distances divided by 100 m, speeds by 5 m/s, angles by pi. Obstacles are
   sorted nearest first; absent ones sit "far away" (distance 2 x workspace radius, zeros elsewhere).
-* Reward (Eqs. 9-12) from :func:`navlab.envs.usv.reward.reward_terms`.
+* Reward (Eqs. 9-12) from :func:`navlab.envs.usv.reward.reward_terms`, given the hull's speed
+  over ground: the course term R_TC fades out below ``RewardConfig.tc_full_speed`` (0.2 m/s), so a
+  vessel at rest does not earn it (chi_T of a vessel at rest is undefined; ``tc_full_speed=0``
+  restores the old fallback to the heading below 0.05 m/s at full reward).
 * Collisions are detected by pymunk collision handlers (hull vs. buoy/vessel shapes).
 * Episode end: terminated on a collision, on reaching the target (``target_radius``) or on leaving
   the workspace; truncated at the scenario's ``max_steps``.
 
 Registered as ``gymnasium.make("navlab/USV-CA1-v0")`` (and ``-CA2-``, ``-CA3-``); other
-:class:`USVParams` fields as keywords (``allocation="slsqp"``, ``disturbance=True``, ...).
+:class:`USVParams` fields as keywords (``allocation="direct"``, ``disturbance=True``, ...).
 ``step()`` and ``render()`` before ``reset()`` raise ``RuntimeError`` (there is no sea yet).
 """
 
@@ -32,7 +38,7 @@ import pymunk
 from gymnasium import spaces
 
 from navlab.envs import _validate as check
-from navlab.envs.usv.allocation import AllocationParams, ThrustAllocator
+from navlab.envs.usv.allocation import ALLOCATION_MODES, AllocationParams, make_allocator
 from navlab.envs.usv.disturbances import Disturbance, DisturbanceParams
 from navlab.envs.usv.reward import RewardConfig, reward_terms
 from navlab.envs.usv.scenarios import Layout, ScenarioConfig, sample_layout, scenario_config
@@ -80,15 +86,17 @@ class USVParams:
     """Everything that defines the problem an agent is trained on (recorded with pretrained agents).
 
     Validated on construction (a ``ValueError`` naming the field): the scenario is one of CA1-CA3,
-    ``allocation`` is ``"slsqp"`` or ``"direct"``, ``disturbance`` a bool, ``dt_agent`` and the radii
-    and sizes finite and > 0, ``n_substeps`` an integer >= 1, ``tau_max`` three finite numbers > 0;
+    ``allocation`` is one of ``"qp"`` (default: the action is the wrench of Eq. 2, allocated by Eq. 1),
+    ``"slsqp"`` (same meaning, the paper's slower solver) or ``"direct"`` (thruster forces),
+    ``disturbance`` a bool, ``dt_agent`` and the radii and sizes finite and > 0, ``n_substeps`` an
+    integer >= 1, ``tau_max`` three finite numbers > 0;
     ``reward``, ``hull``, ``thrust`` and ``disturbance_params`` are the dataclasses named (each
     validates its own fields).
     """
 
     scenario: str = "CA1"
     reward: RewardConfig = field(default_factory=RewardConfig)
-    allocation: str = "direct"
+    allocation: str = "qp"
     disturbance: bool = False
     dt_agent: float = 1.0
     n_substeps: int = 5
@@ -104,8 +112,9 @@ class USVParams:
     def __post_init__(self) -> None:
         o = "USVParams"
         check.set_field(self, "scenario", scenario_config(self.scenario).name)  # raises on an unknown scenario
-        if self.allocation not in ("slsqp", "direct"):
-            raise ValueError(f"allocation must be 'slsqp' or 'direct', got {self.allocation!r}")
+        if self.allocation not in ALLOCATION_MODES:
+            raise ValueError(f"allocation must be one of {', '.join(map(repr, ALLOCATION_MODES))}, "
+                             f"got {self.allocation!r}")
         check.set_field(self, "disturbance", check.flag(o, "disturbance", self.disturbance))
         for name, kind in (("reward", RewardConfig), ("hull", HullParams), ("thrust", AllocationParams),
                            ("disturbance_params", DisturbanceParams)):
@@ -165,6 +174,9 @@ class USVEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    #: The env contract's 10 000-step fuzz (tests/test_env_contract.py) runs the cheap direct mode; the
+    #: default "qp" allocation is fuzzed in tests/test_ch04_env.py (1 500 steps per scenario, with wind).
+    contract_fuzz_kwargs = {"allocation": "direct"}
 
     def __init__(
         self,
@@ -191,7 +203,7 @@ class USVEnv(gym.Env):
         self.render_mode = render_mode
         self.curriculum_episodes = int(curriculum_episodes)
         self.episodes_started = 0
-        self.allocator = ThrustAllocator(params.thrust) if params.allocation == "slsqp" else None
+        self.allocator = make_allocator(params.allocation, params.thrust)  # None for "direct"
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         n = self.cfg.n_slots
         dmax = 2 * self.cfg.workspace_radius / D_SCALE
@@ -278,11 +290,19 @@ class USVEnv(gym.Env):
         return np.clip(out, self.observation_space.low, self.observation_space.high)
 
     def chi_t(self) -> float:
-        """Heading error chi_T: velocity direction (heading when nearly still) vs. target direction."""
+        """Heading error chi_T: velocity direction (heading when nearly still) vs. target direction.
+
+        Below 0.05 m/s the velocity direction is meaningless and the heading is used; the reward then
+        scales R_TC by the speed (``RewardConfig.tc_full_speed``), so that fallback earns little."""
         vw = np.array(self.hull.velocity)
         dT = self.target - np.array(self.hull.position)
         course = np.arctan2(vw[1], vw[0]) if np.hypot(*vw) > 0.05 else self.hull.angle
         return float(_wrap(course - np.arctan2(dT[1], dT[0])))
+
+    def speed(self) -> float:
+        """Speed over ground of the hull, m/s (scales the course reward, ``RewardConfig.tc_full_speed``)."""
+        vx, vy = self.hull.velocity
+        return math.hypot(vx, vy)
 
     def obstacle_distances(self) -> np.ndarray:
         pos, _ = self._obstacles()
@@ -379,7 +399,8 @@ class USVEnv(gym.Env):
         truncated = outcome is None and self.steps >= self.cfg.max_steps
         if truncated:
             outcome = "step_limit"
-        terms = reward_terms(self.chi_t(), self.obstacle_distances(), p.reward, outcome=outcome)
+        terms = reward_terms(self.chi_t(), self.obstacle_distances(), p.reward, outcome=outcome,
+                             speed=self.speed())  # chi_T at rest: R_TC scaled by the speed (reward.py)
         reward = float(terms.total)
         self.rewards.append(reward)
         terminated = outcome in ("collision", "target_reached", "exited_workspace")

@@ -2,11 +2,22 @@
 
     R_CA    = R_TC + R_OA + R_T                                          (Eq. 9)
     R_TC    = gamma_TC * exp(delta * ((cos(chi_T) + 1) / 2 - 1))         (Eq. 10)
+              * min(1, U / tc_full_speed)                                (ours: chi_T at rest)
     R_OA    = -gamma_OA * sum_i exp(-(d_i / beta) ** 4)                  (Eq. 11)
     R_T     = +gamma_TE (target reached) | -gamma_TF (collision / left area) | 0   (Eq. 12)
 
 :func:`reward_terms` is the public, vectorised form used by the env, the widgets, the
 exercises and the tests.
+
+chi_T at rest (our decision; the paper is silent). Eq. 10 rewards the *velocity* vector pointing
+at the target, and a vessel at rest has none: the env used to fall back to the heading below
+0.05 m/s, so a WAM-V sitting still with its bow on the target earned the full course reward
+(gamma_TC per step, ~100 gamma_TC over an episode) without moving. The course term is now
+multiplied by ``min(1, U / tc_full_speed)`` with U the speed over ground (m/s): zero at rest,
+growing linearly, Eq. 10 unchanged from ``tc_full_speed`` (0.2 m/s, a tenth of the WAM-V's ~2 m/s
+top speed and below the slowest mean speed the paper reports, 0.68 m/s) up. A linear ramp rather
+than a hard cut-off keeps the reward continuous in the speed. ``tc_full_speed=0`` restores the old
+behaviour (no scaling).
 """
 
 from __future__ import annotations
@@ -39,6 +50,9 @@ class RewardConfig:
         beta: range of the obstacle penalty in metres, Eq. 11 (> 0; study: 25 m).
         gamma_te: reward for reaching the target, Eq. 12 (>= 0; study: 20).
         gamma_tf: penalty for a collision or leaving the workspace, Eq. 12 (>= 0; study: 20).
+        tc_full_speed: speed over ground (m/s, >= 0) from which the course reward of Eq. 10 is paid
+            in full; below it R_TC scales with U / tc_full_speed, so it vanishes at rest (ours, see the
+            module docstring; 0 = no scaling, the behaviour before).
     """
 
     gamma_oa: float = 1.0
@@ -47,13 +61,14 @@ class RewardConfig:
     beta: float = 25.0
     gamma_te: float = 20.0
     gamma_tf: float = 20.0
+    tc_full_speed: float = 0.2
 
     def __post_init__(self) -> None:
-        for name in ("gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf", "beta"):
+        for name in ("gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf", "beta", "tc_full_speed"):
             value = getattr(self, name)
             if not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value):
                 raise RewardConfigError(f"reward weight {name} must be a finite number, got {value!r}")
-        for name in ("gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf"):
+        for name in ("gamma_oa", "gamma_tc", "delta", "gamma_te", "gamma_tf", "tc_full_speed"):
             if getattr(self, name) < 0:
                 raise RewardConfigError(
                     f"reward weight {name} must be >= 0, got {getattr(self, name)!r}"
@@ -104,6 +119,8 @@ def reward_terms(
     obstacle_distances: float | np.ndarray,
     config: RewardConfig,
     outcome: str | None = None,
+    *,
+    speed: float | np.ndarray | None = None,
 ) -> RewardTerms:
     """The target-course, obstacle-avoidance and terminal rewards of Eqs. 10-12.
 
@@ -115,6 +132,10 @@ def reward_terms(
         config: the weights (:class:`RewardConfig`).
         outcome: ``None`` while the episode runs, else one of ``OUTCOMES``; it sets the terminal
             term of Eq. 12 (``step_limit`` gives 0).
+        speed: the WAM-V's speed over ground U in m/s (scalar or broadcasting with ``chi_t``); the
+            course term is multiplied by ``min(1, U / config.tc_full_speed)``. ``None`` (default):
+            no scaling, Eq. 10 as written, i.e. the vessel is taken to be moving; the env always
+            passes its speed.
 
     Returns:
         :class:`RewardTerms` ``(target_course, obstacle_avoidance, terminal)``; the first two
@@ -129,6 +150,11 @@ def reward_terms(
     if np.any(dist < 0) or np.any(~np.isfinite(dist) & ~np.isposinf(dist)):
         raise ValueError("obstacle_distances must be non-negative metres (inf allowed for absent obstacles)")
     r_tc = config.gamma_tc * np.exp(config.delta * ((np.cos(chi) + 1.0) / 2.0 - 1.0))  # Eq. 10
+    if speed is not None and config.tc_full_speed > 0:  # chi_T at rest: fade R_TC out below tc_full_speed
+        u = np.asarray(speed, dtype=float)
+        if np.any(~np.isfinite(u)) or np.any(u < 0):
+            raise ValueError(f"speed must be finite and >= 0 (m/s), got {speed!r}")
+        r_tc = r_tc * np.minimum(1.0, u / config.tc_full_speed)
     r_oa = -config.gamma_oa * np.sum(np.exp(-((dist / config.beta) ** 4)), axis=-1)  # Eq. 11
     if outcome is None or outcome == "step_limit":
         r_t = 0.0
