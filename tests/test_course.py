@@ -420,3 +420,40 @@ def test_a1_q5_hidden_tests_grade_the_effect_not_only_a_valid_map():
     assert graded(no_effect) == [True, False]  # the table is fine; the effect test is what rejects it
     no_cliff = "S...G\n.....\n....."
     assert not all(graded(no_cliff))
+
+
+def test_a2_q2_and_q4_hidden_tests_reject_wrong_answers():
+    """Q2 grades the target on the chosen agent (a grid pair that misses it fails); Q4 grades the
+    student's metrics against the kit's on a fresh evaluation (percent instead of a fraction, and a
+    clearance averaged over every episode, fail). Run through the master's own otter tests."""
+    from navlab.envs.usv import RewardConfig
+    from navlab.experiments import ch04
+
+    right = RewardConfig(gamma_oa=0.1, gamma_tc=0.05)  # C_1_2, the worked solution's pair
+    misses = RewardConfig(gamma_oa=5.0, gamma_tc=0.05)  # C_3_2: on the grid, far from the target
+    assert _outcomes("a2_reward_design", "q2_weights", {"MY_WEIGHTS": right}) == [True]
+    assert _outcomes("a2_reward_design", "q2_weights", {"MY_WEIGHTS": misses}) == [False]
+
+    def good(episodes):
+        ok = episodes["outcome"] == "target_reached"
+        return {"success_rate": float(ok.mean()),
+                "clearance": float(episodes.loc[ok, "min_distance"].mean()) if ok.any() else float("nan")}
+
+    def percent(episodes):
+        m = good(episodes)
+        return {**m, "success_rate": 100.0 * m["success_rate"]}
+
+    def clearance_over_all(episodes):
+        return {**good(episodes), "clearance": float(episodes["min_distance"].mean())}
+
+    # the pretrained agent stands in for the fine-tuned one: the test compares numbers, not training
+    agent = ch04.load_agent(course.CA1_TARGET.scenario, course.grid_name(right), 0)
+    episodes = ch04.evaluate(agent, course.CA1_TARGET.scenario, right, course.CA1_TARGET.episodes)
+
+    def ns(fn):
+        return {"ca1_metrics": fn, "tuned": agent, "tuned_episodes": episodes, "tuned_metrics": fn(episodes),
+                "MY_WEIGHTS": right}
+
+    assert _outcomes("a2_reward_design", "q4_metrics", ns(good)) == [True]
+    for wrong in (percent, clearance_over_all):
+        assert _outcomes("a2_reward_design", "q4_metrics", ns(wrong)) == [False], wrong.__name__

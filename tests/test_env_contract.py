@@ -272,7 +272,9 @@ def test_a_new_config_field_cannot_escape_the_record():
 def _records(chapter: str) -> list[tuple[Path, dict]]:
     from navlab.paths import data_path
 
-    return [(p, json.loads(p.read_text())["env_params"]) for p in sorted(Path(data_path("pretrained", chapter)).glob("*.json"))]
+    # agent records only: ch04's evaluation cache (evaluation_<n>episodes.json) lives beside them
+    return [(p, json.loads(p.read_text())["env_params"]) for p in sorted(Path(data_path("pretrained", chapter)).glob("*.json"))
+            if not p.name.startswith("evaluation_")]
 
 
 def test_shipped_ch03_records_match_the_current_params():

@@ -65,7 +65,10 @@ def test_term_is_evaluated_where_the_env_evaluates_its_own_reward():
         t = reward_terms(chi_t, d, config)
         return t.target_course + t.obstacle_avoidance
 
-    for (_, r, _, _, info) in _rollout(ShapedReward(_env(), kit_terms, 1.0))[1:]:
+    # the env scales R_TC by min(1, U / tc_full_speed) (χ_T at rest); a term sees only (χ_T, d, config), so
+    # the identity is tested with that scaling off (tc_full_speed=0: Eq. 10 as printed at every speed)
+    env = USVEnv(USVParams(scenario="CA1", reward=RewardConfig(gamma_oa=1.0, gamma_tc=0.05, tc_full_speed=0.0)))
+    for (_, r, _, _, info) in _rollout(ShapedReward(env, kit_terms, 1.0))[1:]:
         t = info["reward_terms"]
         assert info["extra_reward"] == pytest.approx(t.target_course + t.obstacle_avoidance)
         assert r == pytest.approx(t.total + t.target_course + t.obstacle_avoidance)
