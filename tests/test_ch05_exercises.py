@@ -19,8 +19,8 @@ def test_interaction_row_check_accepts_the_right_rows():
     assert X.check_interaction_row(lambda x, y, z: None) == X.NOT_ATTEMPTED
 
 
-@pytest.mark.parametrize("slip", ["sign_vz", "swap_rot", "no_depth"])
-def test_interaction_row_check_rejects_plausible_slips(slip):
+def _slipped_rows(slip):
+    """A student's rows with one plausible slip: v_z's sign, ω_x/ω_y swapped, or the 1/Z forgotten."""
     def wrong(x, y, z):
         L = _rows(x, y, z).copy()
         if slip == "sign_vz":
@@ -30,9 +30,13 @@ def test_interaction_row_check_rejects_plausible_slips(slip):
         else:
             L[:, :3] *= z  # forgot the 1/Z
         return L
+    return wrong
 
+
+@pytest.mark.parametrize("slip", ["sign_vz", "swap_rot", "no_depth"])
+def test_interaction_row_check_rejects_plausible_slips(slip):
     with pytest.raises(AssertionError):
-        X.check_interaction_row(wrong)
+        X.check_interaction_row(_slipped_rows(slip))
 
 
 @pytest.fixture(scope="module")
@@ -86,18 +90,8 @@ def _reveals(msg, values, inputs=()):
 
 @pytest.mark.parametrize("slip", ["sign_vz", "swap_rot", "no_depth"])
 def test_interaction_row_check_does_not_print_the_rows(slip):
-    def wrong(x, y, z):
-        L = _rows(x, y, z).copy()
-        if slip == "sign_vz":
-            L[:, 2] *= -1
-        elif slip == "swap_rot":
-            L[:, [3, 4]] = L[:, [4, 3]]
-        else:
-            L[:, :3] *= z
-        return L
-
     with pytest.raises(AssertionError) as info:
-        X.check_interaction_row(wrong)
+        X.check_interaction_row(_slipped_rows(slip))
     msg = str(info.value)
     rng = np.random.default_rng(0)  # case 0 of the check: the point it failed on
     P = np.array([rng.uniform(-1, 1), rng.uniform(-0.8, 0.8), rng.uniform(0.5, 3.0)])

@@ -93,3 +93,20 @@ def test_every_experiment_returns_valid_claims_columns():
 
     r = ch01.run("smoke", [0, 1], progress=False, maps=["cliff_world"], figures=False)
     assert isinstance(r.claims, pd.DataFrame) and tuple(r.claims.columns) == C.CLAIM_COLUMNS
+
+
+def test_agree_needs_every_rule_to_say_the_same():
+    from navlab.claims import Decision, agree
+
+    yes, no, und = Decision("yes", "rule: a; 1 vs 2"), Decision("no", "rule: b; 3 vs 4"), Decision("undetermined", "rule: c; 5")
+    assert agree({"pooled": yes, "over seeds": yes}, rule="both").holds == "yes"
+    assert agree({"pooled": no, "over seeds": no}, rule="both").holds == "no"
+    # one rule convinced, the other not (or contradicting): never a yes
+    assert agree({"pooled": yes, "over seeds": und}, rule="both").holds == "undetermined"
+    assert agree({"pooled": yes, "over seeds": no}, rule="both").holds == "undetermined"
+    assert agree({"pooled": und, "over seeds": und}, rule="both").holds == "undetermined"
+    d = agree({"pooled": yes, "per seed": und}, rule="both must agree")
+    assert d.evidence.startswith("rule: both must agree; ")
+    assert "pooled: yes (1 vs 2)" in d.evidence and "per seed: undetermined (5)" in d.evidence
+    with pytest.raises(ValueError):
+        agree({}, rule="both")

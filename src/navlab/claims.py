@@ -209,6 +209,22 @@ def rate_at_least(successes: int, n: int, level: float, *, name: str = "success 
     return Decision("undetermined", f"{rule}; {nums}: the interval contains the level")
 
 
+def agree(decisions: Mapping[str, Decision], *, rule: str) -> Decision:
+    """One claim judged by several noise rules at once (e.g. pooled Wilson intervals *and* the spread over
+    seeds): ``yes`` (``no``) only when every rule says ``yes`` (``no``), otherwise ``undetermined``.
+
+    ``rule`` describes the combination (it must not contain "; "); each labelled decision's numbers
+    follow it in the evidence.
+    """
+    items = list(decisions.items())
+    if not items:
+        raise ValueError("agree: no decisions")
+    verdicts = {d.holds for _, d in items}
+    holds = verdicts.pop() if len(verdicts) == 1 and items[0][1].holds in ("yes", "no") else "undetermined"
+    body = " | ".join(f"{label}: {d.holds} ({d.evidence.split('; ', 1)[-1]})" for label, d in items)
+    return Decision(holds, f"rule: {rule}; {body}")
+
+
 def combine(decisions: Sequence[Decision] | Mapping[str, Decision], *, what: str = "cases") -> Decision:
     """Join the decisions of one claim over several cases (maps, starts, scenarios).
 

@@ -1169,10 +1169,8 @@ def _rate_claim(ep: pd.DataFrame, names_a: Sequence[str], names_b: Sequence[str]
 
 
 def _both(pooled: C.Decision, per_seed: C.Decision) -> C.Decision:
-    rule = "rule: pooled Wilson 95 % intervals and the spread over seeds must agree"
-    holds = pooled.holds if pooled.holds == per_seed.holds and pooled.holds in ("yes", "no") else "undetermined"
-    return C.Decision(holds, f"{rule}; pooled: {pooled.holds} ({pooled.evidence.split('; ', 1)[-1]}) | "
-                             f"over seeds: {per_seed.holds} ({per_seed.evidence.split('; ', 1)[-1]})")
+    return C.agree({"pooled": pooled, "over seeds": per_seed},
+                   rule="pooled Wilson 95 % intervals and the spread over seeds must agree")
 
 
 def _row_means(ep: pd.DataFrame, metric: str) -> dict[str, list[float]]:

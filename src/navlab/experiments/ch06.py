@@ -502,11 +502,9 @@ def sr_greater(episodes: pd.DataFrame, a: str, b: str, level: str = "map2") -> C
     ra, rb = _seed_rates(episodes, a, level), _seed_rates(episodes, b, level)
     per_seed = (C.greater(ra, rb, names=(f"{na} SR %", f"{nb} SR %"), fmt="{:.1f}") if ra and rb
                 else C.undetermined("no episodes"))
-    holds = pooled.holds if pooled.holds == per_seed.holds and pooled.holds in ("yes", "no") else "undetermined"
-    rule = ("rule: pooled Wilson 95 % intervals apart AND per-seed SR ranges (mean ± std, >= 2 seeds) apart, "
-            "in the same direction")
-    return C.Decision(holds, f"{rule}; pooled: {pooled.holds}, {pooled.evidence.split('; ', 1)[-1]}"
-                             f"; per seed: {per_seed.holds}, {per_seed.evidence.split('; ', 1)[-1]}")
+    return C.agree({"pooled": pooled, "per seed": per_seed},
+                   rule="pooled Wilson 95 % intervals apart AND per-seed SR ranges (mean ± std, >= 2 seeds) apart, "
+                        "in the same direction")
 
 
 def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = (),

@@ -43,6 +43,7 @@ w_u or Omega is 0 and the problem may be rank deficient) uses SciPy's.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -130,7 +131,7 @@ def allocation_cost(params: AllocationParams, u: np.ndarray, delta: np.ndarray, 
     return float(params.w_u * u @ u + params.q * s @ s + params.omega * dd @ dd)
 
 
-class _Allocator:
+class _Allocator(ABC):
     """State (last u, delta) and bounds shared by the two solvers of Eq. 1."""
 
     def __init__(self, params: AllocationParams | None = None) -> None:
@@ -168,9 +169,10 @@ class _Allocator:
             raise ValueError(f"tau must be finite, got {tau}")
         return tau
 
+    @abstractmethod
     def _solve(self, tau: np.ndarray, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                delta0: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """The solver's step: z = [u, delta] (6,) for ``tau`` from the warm start ``z0`` within [lo, hi]."""
 
     def allocate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Thrust ``u`` (N, shape 3), azimuths ``delta`` (rad, shape 3) and slack ``s`` for ``tau``.
