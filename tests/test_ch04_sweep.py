@@ -38,6 +38,29 @@ def test_sweep_runs_are_exactly_the_issues_full_set():
     assert n_agents == 57
 
 
+def test_full_agents_are_a_set_of_their_own():
+    """Shipping the full set must not replace the quick agents (issue #12 ships both): every full
+    name carries the tag, no full name is a quick name, smoke reads the quick set."""
+    assert ch04.agent_set("smoke") == ch04.agent_set("quick") == "quick" and ch04.agent_set("full") == "full"
+    assert ch04.agent_file_name("CA1", "C_2_3", 0, budget="full") == "CA1_C_2_3_full_s0"
+    assert ch04.agent_file_name("CA1", "C_2_3", 0, "tuned", "full") == "CA1_C_2_3_tuned_full_s0"
+    assert ch04.agent_file_name("CA1", "C_2_3", 0, budget="smoke") == "CA1_C_2_3_s0"
+    quick = {n for j in ch04.training_plan([0], replicates=[1, 2]) for n in j.names()}
+    full = {n for j in ch04.training_plan([0], replicates=[1, 2], budget="full") for n in j.names()}
+    assert len(full) == len(quick) == 57 and not quick & full
+    assert all("_full_s" in n for n in full) and not any("_full" in n for n in quick)
+    assert {r.run_id for r in ch04.sweep_runs("full", [0], {})} == {f"{n}_full" for n in
+                                                                   (j.name for j in ch04.training_plan([0], replicates=[1, 2], budget="full"))}
+    # the full set's D2 agent and its D1 row keep the table names
+    d2 = next(j for j in ch04.training_plan([0], budget="full") if j.d2)
+    assert d2.d2_name == "CA1_C_2_1_D2_full_s0"
+    # a seed with only quick agents has no full agents: the full run does not borrow them
+    assert ch04.scenario_seeds("CA1", budget="quick") and ch04.scenario_seeds("CA1", [1], budget="full") in ([], [1])
+    if not ch04.scenario_seeds("CA1", [1], budget="full"):
+        with pytest.raises(FileNotFoundError, match="full"):
+            ch04.load_agent("CA1", "C_1_1", 1, budget="full")
+
+
 def test_sweep_options_filter_and_reject():
     only = ch04.sweep_runs("smoke", [0], {"scenarios": "CA2", "replicates": "", "tuned": "0"})
     assert len(only) == 9 and {r.params["scenario"] for r in only} == {"CA2"}

@@ -159,9 +159,21 @@ def env_params(scenario: str, agent: str, disturbance: bool = False, allocation:
                      disturbance=disturbance)
 
 
-def agent_file_name(scenario: str, agent: str, seed: int, ppo: str = DEFAULT_PPO) -> str:
-    """``CA1_C_2_3_s0``; with another PPO setting than SB3's defaults ``CA1_C_2_3_tuned_s0``."""
-    return agent_name(scenario, agent, "" if ppo == DEFAULT_PPO else ppo, f"s{seed}")
+def agent_set(budget: str | None) -> str:
+    """The agent set a budget trains and reads: ``"quick"`` for smoke and quick (smoke evaluates the
+    quick agents on a few episodes), ``"full"`` for full.
+
+    The full agents are a set of their own (named ``..._full_s<seed>``, see :func:`agent_file_name`)
+    rather than replacing the quick agents of the same name: issue #12 asks for both, so that the
+    quick tables stay reproducible from shipped agents once the paper-scale ones exist."""
+    return "full" if resolve_budget(budget) == "full" else "quick"
+
+
+def agent_file_name(scenario: str, agent: str, seed: int, ppo: str = DEFAULT_PPO, budget: str = "quick") -> str:
+    """``CA1_C_2_3_s0``; with another PPO setting than SB3's defaults ``CA1_C_2_3_tuned_s0``; an agent of
+    the full set (``budget="full"``, :func:`agent_set`) ``CA1_C_2_3_full_s0`` / ``CA1_C_2_3_tuned_full_s0``."""
+    tag = "full" if agent_set(budget) == "full" else ""
+    return agent_name(scenario, agent, "" if ppo == DEFAULT_PPO else ppo, tag, f"s{seed}")
 
 
 def build_ppo(env: USVEnv, seed: int, ppo: str | PPOConfig | None = None) -> Any:
@@ -369,14 +381,16 @@ class TrainJob:
     seed: int
     ppo: str = DEFAULT_PPO
     d2: bool = False
+    #: which agent set the job belongs to (:func:`agent_set`): ``"quick"`` or ``"full"``
+    budget: str = "quick"
 
     @property
     def name(self) -> str:
-        return agent_file_name(self.scenario, self.agent, self.seed, self.ppo)
+        return agent_file_name(self.scenario, self.agent, self.seed, self.ppo, self.budget)
 
     @property
     def d2_name(self) -> str:
-        return agent_file_name(self.scenario, self.agent + "_D2", self.seed, self.ppo)
+        return agent_file_name(self.scenario, self.agent + "_D2", self.seed, self.ppo, self.budget)
 
     @property
     def run_id(self) -> str:
@@ -387,7 +401,8 @@ class TrainJob:
 
 
 def training_plan(seeds: Sequence[int], scenarios: Sequence[str] = SCENARIOS, agents: Sequence[str] | None = None,
-                  with_d2: bool = True, tuned: bool = True, replicates: Sequence[int] = ()) -> list[TrainJob]:
+                  with_d2: bool = True, tuned: bool = True, replicates: Sequence[int] = (),
+                  budget: str = "quick") -> list[TrainJob]:
     """The agents ``navlab train ch04`` / ``navlab sweep ch04`` produce (issue #12's full set).
 
     The first seed is the primary one: the 3x3 grid in every scenario of ``scenarios``, plus D2 of
@@ -398,7 +413,7 @@ def training_plan(seeds: Sequence[int], scenarios: Sequence[str] = SCENARIOS, ag
     needed agents first).
 
     With ``seeds=[0]``, ``replicates=[1, 2]``: 27 grid agents + 3 D2 + 18 CA1 replicates + 9 tuned
-    = 54 jobs, 57 agents.
+    = 54 jobs, 57 agents. ``budget`` names the agent set (:func:`agent_set`) the jobs' agents belong to.
     """
     if not len(seeds):
         raise ValueError("training_plan needs at least one seed")
@@ -408,12 +423,13 @@ def training_plan(seeds: Sequence[int], scenarios: Sequence[str] = SCENARIOS, ag
     for sc in scenarios:
         scenario_config(sc)  # a clear error for an unknown scenario
     primary = int(seeds[0])
+    tier = agent_set(budget)
     reps = [int(s) for s in list(seeds[1:]) + list(replicates) if int(s) != primary]
     reps = list(dict.fromkeys(reps))
     jobs: list[TrainJob] = []
 
     def grid(sc: str, seed: int, ppo: str = DEFAULT_PPO, d2: bool = False) -> list[TrainJob]:
-        return [TrainJob(sc, a, seed, ppo, d2 and a == DISTURBED_AGENT[sc]) for a in agents]
+        return [TrainJob(sc, a, seed, ppo, d2 and a == DISTURBED_AGENT[sc], tier) for a in agents]
 
     if "CA1" in scenarios:
         jobs += grid("CA1", primary, d2=with_d2)
@@ -525,7 +541,7 @@ def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str
     torch.set_num_threads(1)
     budget = resolve_budget(budget)
     source = "shipped" if ship else "user"
-    jobs = training_plan(seeds, scenarios, agents, with_d2=with_d2, tuned=tuned)
+    jobs = training_plan(seeds, scenarios, agents, with_d2=with_d2, tuned=tuned, budget=budget)
     written: list[Path] = []
 
     def done(name: str) -> Path | None:
@@ -541,7 +557,9 @@ def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str
             continue
         paths, _ = train_job(job, budget, command, ship=ship, force=force)
         written += paths
-    if exercise and "CA1" in scenarios:
+    # Exercise 3's agent is a quick one (the notebook's classroom run loads it); a full run does not
+    # retrain it, which would replace the shipped quick agent of the same name
+    if exercise and "CA1" in scenarios and agent_set(budget) == "quick":
         reward = exercise_reward()
         name = custom_agent_name(reward, "CA1", int(seeds[0]))
         if not done(name):
@@ -578,21 +596,22 @@ def _ensure_cached(record: Any, env: USVParams, budget: str) -> None:
                                  {evaluation_key(record, env, n): _frame_to_columns(_eval_params(model, env, n))})
 
 
-def load_agent(scenario: str, agent: str, seed: int = 0, ppo: str = DEFAULT_PPO) -> Any:
-    """Load a pretrained agent (``agent`` may end in ``_D2``; user-trained first, else shipped),
-    checking its env parameters."""
+def load_agent(scenario: str, agent: str, seed: int = 0, ppo: str = DEFAULT_PPO, budget: str = "quick") -> Any:
+    """Load a pretrained agent of the set of ``budget`` (:func:`agent_set`; ``agent`` may end in
+    ``_D2``; user-trained first, else shipped), checking its env parameters."""
     disturbance = agent.endswith("_D2")
-    return load_pretrained(CHAPTER, agent_file_name(scenario, agent, seed, ppo),
+    return load_pretrained(CHAPTER, agent_file_name(scenario, agent, seed, ppo, budget),
                            env_params(scenario, agent, disturbance=disturbance).as_dict())
 
 
-def pretrained_seeds(scenarios: Sequence[str] = SCENARIOS) -> list[int]:
+def pretrained_seeds(scenarios: Sequence[str] = SCENARIOS, budget: str = "quick") -> list[int]:
     """Seeds for which the whole grid of every scenario in ``scenarios`` is available (user-trained or
-    shipped), SB3-default agents only."""
+    shipped) in the agent set of ``budget``, SB3-default agents only."""
     names = {r.name for r in list_pretrained(CHAPTER)}
     seeds = sorted({int(n.rsplit("_s", 1)[1]) for n in names if n.startswith("CA") and "_C_" in n
                     and n.rsplit("_s", 1)[1].isdigit()})
-    return [s for s in seeds if all(agent_file_name(sc, a, s) in names for sc in scenarios for a in grid_names())]
+    return [s for s in seeds if all(agent_file_name(sc, a, s, budget=budget) in names
+                                    for sc in scenarios for a in grid_names())]
 
 
 #: episodes of the quality check every shipped agent must pass (the first fixed evaluation variations)
@@ -782,12 +801,12 @@ def reward_episodes(reward: RewardConfig, scenario: str = "CA1", seed: int = 0, 
 
 
 def _evaluate_row(scenario: str, name: str, agent: str, disturbed: bool, seed: int, n: int,
-                  ppo: str = DEFAULT_PPO) -> pd.DataFrame:
+                  ppo: str = DEFAULT_PPO, budget: str = "quick") -> pd.DataFrame:
     """One row of a Table 2-4: load one pretrained agent and evaluate it (a joblib task)."""
     import torch
 
     torch.set_num_threads(1)
-    model = load_agent(scenario, agent, seed, ppo)
+    model = load_agent(scenario, agent, seed, ppo, budget)
     ep = evaluate(model, scenario, reward_for(agent), n, disturbance=disturbed)
     ep.attrs = {}
     return ep[list(EPISODE_COLUMNS)]
@@ -822,18 +841,18 @@ def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bo
     tasks = []
     for seed in seeds:
         have = list(agents) if agents is not None else [
-            a for a in grid_names() if find_pretrained(CHAPTER, agent_file_name(scenario, a, seed, ppo)) is not None]
+            a for a in grid_names() if find_pretrained(CHAPTER, agent_file_name(scenario, a, seed, ppo, budget)) is not None]
         rows = [(a, a, False) for a in have]
-        if with_disturbance and find_pretrained(CHAPTER, agent_file_name(scenario, f"{d}_D2", seed, ppo)) is not None:
+        if with_disturbance and find_pretrained(CHAPTER, agent_file_name(scenario, f"{d}_D2", seed, ppo, budget)) is not None:
             rows += [(f"{d}_D1", d, True), (f"{d}_D2", f"{d}_D2", True)]
         tasks += [(name, agent, dist, seed) for name, agent, dist in rows]
     frames: dict[int, pd.DataFrame] = {}
     missing: list[int] = []
     records = {}
     for i, (name, agent, dist, seed) in enumerate(tasks):
-        rec = find_pretrained(CHAPTER, agent_file_name(scenario, agent, seed, ppo))
+        rec = find_pretrained(CHAPTER, agent_file_name(scenario, agent, seed, ppo, budget))
         if rec is None:
-            load_agent(scenario, agent, seed, ppo)  # raises FileNotFoundError naming the command
+            load_agent(scenario, agent, seed, ppo, budget)  # raises FileNotFoundError naming the command
         records[i] = rec
         if cache != "off":
             env = env_params(scenario, agent, disturbance=dist)
@@ -843,7 +862,7 @@ def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bo
                 continue
         missing.append(i)
     bar = tqdm(total=len(missing), desc=f"{scenario}: evaluate agents", disable=not progress or not missing, leave=False)
-    jobs = [(scenario, tasks[i][0], tasks[i][1], tasks[i][2], tasks[i][3], n, ppo) for i in missing]
+    jobs = [(scenario, tasks[i][0], tasks[i][1], tasks[i][2], tasks[i][3], n, ppo, budget) for i in missing]
     if n_jobs == 1 or len(jobs) <= 1:
         results = []
         for t in jobs:
@@ -876,23 +895,23 @@ def evaluate_grid(scenario: str, seeds: Sequence[int], budget: str, progress: bo
     if keep_paths:
         for name, agent, dist, seed in tasks:
             if seed == seeds[0]:
-                out.attrs["paths"][name] = trajectories(scenario, agent, seed, keep_paths, dist, ppo)
+                out.attrs["paths"][name] = trajectories(scenario, agent, seed, keep_paths, dist, ppo, budget)
     return out
 
 
 def trajectories(scenario: str, agent: str, seed: int = 0, n_episodes: int = 4, disturbed: bool = False,
-                 ppo: str = DEFAULT_PPO) -> list[dict]:
-    """The recorded first ``n_episodes`` evaluation episodes of a pretrained agent
-    (:meth:`USVEnv.episode_record` each), for the trajectory figures."""
-    model = load_agent(scenario, agent, seed, ppo)
+                 ppo: str = DEFAULT_PPO, budget: str = "quick") -> list[dict]:
+    """The recorded first ``n_episodes`` evaluation episodes of a pretrained agent of the set of
+    ``budget`` (:meth:`USVEnv.episode_record` each), for the trajectory figures."""
+    model = load_agent(scenario, agent, seed, ppo, budget)
     return evaluate(model, scenario, reward_for(agent), n_episodes, disturbance=disturbed,
                     keep_paths=n_episodes).attrs["paths"]
 
 
 # ------------------------------------------------------------------ training curves
 def training_curves(scenario: str = "CA1", agents: Sequence[str] | None = None, seeds: Sequence[int] | None = None,
-                    ppo: str = DEFAULT_PPO) -> pd.DataFrame:
-    """The PPO training curves recorded with the pretrained agents (``extra["eval_history"]``: success
+                    ppo: str = DEFAULT_PPO, budget: str = "quick") -> pd.DataFrame:
+    """The PPO training curves recorded with the pretrained agents of the set of ``budget`` (``extra["eval_history"]``: success
     rate and mean return on fixed *validation* variations, never the evaluation ones).
 
     Returns one row per (agent, seed, evaluation): ``name, seed, timestep, success, return``.
@@ -903,7 +922,7 @@ def training_curves(scenario: str = "CA1", agents: Sequence[str] | None = None, 
     for rec in list_pretrained(CHAPTER):
         for a in agents:
             for seed in (seeds if seeds is not None else [rec.seed]):
-                if rec.name == agent_file_name(scenario, a, seed, ppo):
+                if rec.name == agent_file_name(scenario, a, seed, ppo, budget):
                     for h in rec.extra.get("eval_history", []):
                         rows.append({"name": a, "seed": int(seed), "timestep": int(h[0]),
                                      "success": float(h[1]), "return": float(h[2]) if len(h) > 2 else np.nan})
@@ -973,19 +992,23 @@ def sensitivity_table(episodes_sb3: pd.DataFrame, episodes_tuned: pd.DataFrame) 
     return pd.DataFrame(rows)
 
 
-def scenario_seeds(scenario: str, seeds: Sequence[int] | None = None, ppo: str = DEFAULT_PPO) -> list[int]:
-    """The seeds of ``seeds`` (default: all) for which at least one grid agent of ``scenario`` is trained."""
+def scenario_seeds(scenario: str, seeds: Sequence[int] | None = None, ppo: str = DEFAULT_PPO,
+                   budget: str = "quick") -> list[int]:
+    """The seeds of ``seeds`` (default: all) for which at least one grid agent of ``scenario`` is
+    trained in the agent set of ``budget``."""
     names = {r.name for r in list_pretrained(CHAPTER)}
-    have = sorted({s for s in range(0, 100) if any(agent_file_name(scenario, a, s, ppo) in names for a in grid_names())})
+    have = sorted({s for s in range(0, 100)
+                   if any(agent_file_name(scenario, a, s, ppo, budget) in names for a in grid_names())})
     return [s for s in (seeds if seeds is not None else have) if s in have]
 
 
-def missing_agents(scenario: str, seeds: Sequence[int], ppo: str = DEFAULT_PPO) -> list[str]:
-    """Grid agents (and the D2 agent of the first seed) of ``scenario`` not trained for ``seeds``."""
+def missing_agents(scenario: str, seeds: Sequence[int], ppo: str = DEFAULT_PPO, budget: str = "quick") -> list[str]:
+    """Grid agents (and the D2 agent of the first seed) of ``scenario`` not trained for ``seeds`` in
+    the agent set of ``budget``."""
     names = {r.name for r in list_pretrained(CHAPTER)}
-    want = [agent_file_name(scenario, a, s, ppo) for s in seeds for a in grid_names()]
+    want = [agent_file_name(scenario, a, s, ppo, budget) for s in seeds for a in grid_names()]
     if seeds:
-        want.append(agent_file_name(scenario, DISTURBED_AGENT[scenario] + "_D2", seeds[0], ppo))
+        want.append(agent_file_name(scenario, DISTURBED_AGENT[scenario] + "_D2", seeds[0], ppo, budget))
     return [n for n in want if n not in names]
 
 
@@ -1013,17 +1036,17 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     result.extra["seeds"] = {}
     shown = {"CA1": "C_1_3", "CA2": "C_1_3", "CA3": "C_1_1"}  # the agents of Figs. 7, 9, 12
     for scenario in SCENARIOS:
-        sc_seeds = scenario_seeds(scenario, seeds)
+        sc_seeds = scenario_seeds(scenario, seeds, budget=budget)
         if not sc_seeds:
             result.extra.setdefault("skipped", []).append(scenario)
             continue
         result.extra["seeds"][scenario] = sc_seeds
-        result.extra.setdefault("missing", {})[scenario] = missing_agents(scenario, sc_seeds)
+        result.extra.setdefault("missing", {})[scenario] = missing_agents(scenario, sc_seeds, budget=budget)
         ep = evaluate_grid(scenario, sc_seeds, budget, progress=progress, n_jobs=n_jobs, cache=cache)
         episodes[scenario] = ep
         ep.attrs = {}
         who = shown[scenario] if shown[scenario] in set(ep["name"]) else str(ep["name"].iloc[0])
-        paths = {who: trajectories(scenario, who, int(ep.loc[ep["name"] == who, "seed"].iloc[0]), 4)}
+        paths = {who: trajectories(scenario, who, int(ep.loc[ep["name"] == who, "seed"].iloc[0]), 4, budget=budget)}
         result.tables[f"{scenario}_episodes"] = ep
         result.tables[f"{PAPER_TABLE[scenario]}_{scenario}_vs_paper"] = compact_comparison(scenario, ep, budget, sc_seeds)
         result.figures[f"{scenario}_boxplots"] = plots.boxplots(ep, title=f"{scenario} ({budget}, ours)")
@@ -1039,12 +1062,12 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     if "CA1" not in episodes:
         result.claims = claims(episodes)
         return result
-    curves = training_curves("CA1", seeds=result.extra["seeds"]["CA1"])
+    curves = training_curves("CA1", seeds=result.extra["seeds"]["CA1"], budget=budget)
     result.tables["CA1_training_curves"] = curves
     result.figures["CA1_training_curves"] = plots.training_curves(
         curves, title=f"CA1: PPO training curves on validation variations ({budget}, ours)")
     primary = result.extra["seeds"]["CA1"][0]
-    tuned_names = [agent_file_name("CA1", a, primary, "tuned") for a in grid_names()]
+    tuned_names = [agent_file_name("CA1", a, primary, "tuned", budget) for a in grid_names()]
     if all(find_pretrained(CHAPTER, n) is not None for n in tuned_names):
         ep_t = evaluate_grid("CA1", [primary], budget, progress=progress, n_jobs=n_jobs, cache=cache, ppo="tuned",
                              with_disturbance=False)
@@ -1057,8 +1080,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
 
 
 def default_seeds(budget: str) -> list[int]:
-    """Every seed with trained CA1 agents (``[0]`` when none is trained yet)."""
-    return scenario_seeds("CA1") or [0]
+    """Every seed with trained CA1 agents in the set of ``budget`` (``[0]`` when none is trained yet)."""
+    return scenario_seeds("CA1", budget=budget) or [0]
 
 
 # ------------------------------------------------------------------ the widgets' computation
@@ -1361,7 +1384,7 @@ def sweep_runs(budget: str, seeds: Sequence[int], options: dict[str, str]) -> li
     except ValueError as err:
         raise ValueError(f"sweep option replicates must be comma-separated seeds, got {reps!r}") from err
     jobs = training_plan(list(seeds), scenarios.split(","), agents, tuned=_flag(options, "tuned", True),
-                         replicates=replicates)
+                         replicates=replicates, budget=budget)
     ship = _flag(options, "ship", False)
     all_seeds = list(dict.fromkeys([int(seeds[0])] + [int(x) for x in list(seeds[1:]) + replicates]))
     # the records name the `navlab train` command that reproduces the same agents one by one, and the sweep that ran them
@@ -1377,9 +1400,9 @@ def sweep_run_one(params: dict) -> dict:
     """One sweep run: train one PPO agent (and its D2 continuation), evaluate it on the scenario's
     fixed variations; with ``ship`` also save it (and its evaluation) as a shipped pretrained agent.
     The result holds per agent the training curve, the record's extra and the episodes."""
-    job = TrainJob(params["scenario"], params["agent"], int(params["seed"]), params.get("ppo", DEFAULT_PPO),
-                   bool(params.get("d2", False)))
     budget = params["budget"]
+    job = TrainJob(params["scenario"], params["agent"], int(params["seed"]), params.get("ppo", DEFAULT_PPO),
+                   bool(params.get("d2", False)), agent_set(budget))
     t0 = time.perf_counter()
     command = params.get("command") or f"navlab train ch04 --budget {budget} --seed {job.seed} --ship"
     _, payload = train_job(job, budget, command, ship=bool(params.get("ship", False)), save=bool(params.get("ship")),
@@ -1395,7 +1418,8 @@ def sweep_episodes(results: list[dict]) -> pd.DataFrame:
     frames = []
     for r in results:
         p = r["params"]
-        agents = r["result"].get("agents") or {agent_file_name(p["scenario"], p["agent"], p["seed"]):
+        agents = r["result"].get("agents") or {agent_file_name(p["scenario"], p["agent"], p["seed"], p.get("ppo", DEFAULT_PPO),
+                                                               p["budget"]):
                                                {"episodes": r["result"]["episodes"]}}
         for file_name, data in agents.items():
             frame = pd.DataFrame(data["episodes"])
