@@ -91,9 +91,12 @@ def test_pretrained_agents_are_shipped_small_and_recorded():
     assert len(SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
     size = sum(p.stat().st_size for p in shipped_dir(ch03.CHAPTER).iterdir())
     assert size < 3 * 2**20
+    assert {r.budget for r in SHIPPED} <= {"quick", "full"}
+    assert sum(r.budget == "quick" for r in SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
     for rec in SHIPPED:
         assert rec.command.startswith("navlab train ch03")
-        assert rec.budget == "quick"
+        # the full agents are named apart, so shipping them keeps the quick set
+        assert ("_full_" in rec.name) == (rec.budget == "full")
         assert rec.env_params["env"] == "ConnectivityCity"
         assert rec.algorithm in ch03.ALGORITHMS
 
@@ -101,11 +104,11 @@ def test_pretrained_agents_are_shipped_small_and_recorded():
 @pytest.mark.parametrize("rec", SHIPPED, ids=[r.name for r in SHIPPED])
 def test_each_pretrained_agent_loads_and_flies(rec):
     omega = (rec.env_params["config"]["omega1"], rec.env_params["config"]["omega2"])
-    model = ch03.load_agent(rec.algorithm, rec.seed, omega)
+    model = ch03.load_agent(rec.algorithm, rec.seed, omega, rec.budget)
     flights = [ch03.fly(model, rec.algorithm, s, omega) for s in range(len(START_POINTS))]
     for f in flights:
         assert len(f["path"]) >= 2 and np.isfinite(f["sinr"]).all()
-    # the quick budget must reach the goal from all three starts (the requirement)
+    # a shipped agent must reach the goal from all three starts (the requirement)
     assert [f["reached_goal"] for f in flights] == [True, True, True]
     assert rec.extra["reached_goal"] == [True, True, True]
 
@@ -179,6 +182,20 @@ def test_claims_follow_the_numbers_and_the_noise_rule():
     spread = noisy["seed"].map({0: 3.0, 1: -3.0, 2: 0.0})
     noisy["avg_sinr_db"] = np.where(noisy.algorithm == "A2C", 61 + spread, 60)
     assert ch03.claims(noisy)["holds"].iloc[0] == "undetermined"
+
+
+def test_full_agents_are_a_set_of_their_own():
+    assert ch03.pretrained_name("DQN", 0) == ch03.pretrained_name("DQN", 0, budget="smoke") == "dqn_w050-050_seed0"
+    assert ch03.pretrained_name("A2C", 2, budget="full") == "a2c_w050-050_full_seed2"
+    quick = ch03.training_jobs("quick", [0, 1, 2])
+    full = ch03.training_jobs("full", [0, 1, 2])
+    assert len(quick) == 2 * (3 + len(ch03.OMEGA_SETTINGS) - 1) and len(full) == 6
+    assert {w for _, _, w in full} == {ch03.DEFAULT_OMEGA}
+    names_q = {ch03.pretrained_name(a, s, w, "quick") for a, s, w in quick}
+    names_f = {ch03.pretrained_name(a, s, w, "full") for a, s, w in full}
+    assert len(names_f) == 6 and not names_q & names_f
+    with pytest.raises(ValueError, match="seed"):
+        ch03.training_jobs("quick", [])
 
 
 def test_train_smoke_writes_loadable_records():

@@ -46,6 +46,16 @@ def resolve_budget(name: str | None = None) -> str:
     return value
 
 
+def agent_set(budget: str | None = None) -> str:
+    """The set of pretrained agents a budget trains and reads: ``"quick"`` for smoke and quick
+    (smoke runs the quick agents on fewer episodes), ``"full"`` for full.
+
+    Chapters that ship agents at both scales name the full ones apart (``..._full_...``): the
+    pretrained store lets a larger budget replace a smaller one of the same name, which would
+    delete the quick set that the classroom default and its documented tables rely on."""
+    return "full" if resolve_budget(budget) == "full" else "quick"
+
+
 @dataclass(frozen=True)
 class PerBudget(Generic[T]):
     """One value per budget, e.g. ``PerBudget(smoke=50, quick=2_000, full=20_000)``."""

@@ -32,7 +32,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from navlab.budget import PerBudget, resolve_budget
+from navlab.budget import PerBudget, agent_set, resolve_budget
 from navlab.envs.connectivity_city import START_POINTS, CityConfig, ConnectivityCity, default_scene
 from navlab.envs.radio import Scene, heatmap
 from navlab.experiments.base import Experiment, ExperimentResult
@@ -363,9 +363,12 @@ def claims(ours: pd.DataFrame, similar_distance: float = 0.05, same_best_db: flo
 
 
 # --------------------------------------------------------------------------- pretrained agents
-def pretrained_name(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA) -> str:
+def pretrained_name(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA, budget: str = "quick") -> str:
+    """``dqn_w050-050_seed0``; an agent of the full set (:func:`navlab.budget.agent_set`)
+    ``dqn_w050-050_full_seed0``, so that shipping the full agents keeps the quick ones."""
     w1, w2 = (int(round(100 * w)) for w in omega)
-    return agent_name(_check_algorithm(algorithm).lower(), f"w{w1:03d}-{w2:03d}", f"seed{seed}")
+    tag = "full" if agent_set(budget) == "full" else ""
+    return agent_name(_check_algorithm(algorithm).lower(), f"w{w1:03d}-{w2:03d}", tag, f"seed{seed}")
 
 
 def current_env_params(algorithm: str, omega: Sequence[float] = DEFAULT_OMEGA,
@@ -374,11 +377,12 @@ def current_env_params(algorithm: str, omega: Sequence[float] = DEFAULT_OMEGA,
     return make_env(algorithm, "random", omega, scene).params()
 
 
-def load_agent(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA):
-    """Load an agent (user-trained first, else shipped); raises ``FileNotFoundError`` if absent and
+def load_agent(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_OMEGA, budget: str = "quick"):
+    """Load an agent of the set of ``budget`` (user-trained first, else shipped); raises ``FileNotFoundError`` if absent and
     :class:`~navlab.pretrained.PretrainedMismatchError` (listing each difference) if it was trained
     on other env parameters than the current code uses."""
-    return load_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega), current_env_params(algorithm, omega))
+    return load_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega, budget),
+                           current_env_params(algorithm, omega))
 
 
 def available_agents() -> pd.DataFrame:
@@ -390,17 +394,28 @@ def available_agents() -> pd.DataFrame:
                          for r in list_pretrained(CHAPTER)])
 
 
+def training_jobs(budget: str, seeds: Sequence[int]) -> list[tuple[str, int, tuple[float, float]]]:
+    """``(algorithm, seed, ω)`` of the agents :func:`train` produces: DQN and A2C at the default ω for
+    every seed; at smoke and quick also the other :data:`OMEGA_SETTINGS` for the first seed (the
+    widget flies quick agents, so the full set does not repeat them)."""
+    if not len(seeds):
+        raise ValueError("training_jobs needs at least one seed")
+    jobs = [(a, int(s), DEFAULT_OMEGA) for s in seeds for a in ALGORITHMS]
+    if agent_set(budget) == "quick":
+        jobs += [(a, int(seeds[0]), w) for w in OMEGA_SETTINGS if w != DEFAULT_OMEGA for a in ALGORITHMS]
+    return jobs
+
+
 def train(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
           command: str = "navlab train ch03", ship: bool = False, force: bool = False) -> list[Path]:
-    """``navlab train ch03``: for each seed, a DQN and an A2C agent at the default ω; for the first
-    seed also at the other :data:`OMEGA_SETTINGS` (for the widget). Returns the written ``.zip`` paths
-    (``results/pretrained/ch03``, or ``data/pretrained/ch03`` with ``ship``)."""
+    """``navlab train ch03``: for each seed, a DQN and an A2C agent at the default ω; at smoke and
+    quick, for the first seed also at the other :data:`OMEGA_SETTINGS` (for the widget, which flies
+    the quick agents). Full agents are named apart (:func:`pretrained_name`). Returns the written
+    ``.zip`` paths (``results/pretrained/ch03``, or ``data/pretrained/ch03`` with ``ship``)."""
     budget = resolve_budget(budget)
     seeds = list(seeds) if seeds is not None else list(CONFIG.seeds(budget))
-    jobs = [(a, s, DEFAULT_OMEGA) for s in seeds for a in ALGORITHMS]
-    jobs += [(a, seeds[0], w) for w in OMEGA_SETTINGS if w != DEFAULT_OMEGA for a in ALGORITHMS]
     written = []
-    for algorithm, seed, omega in jobs:
+    for algorithm, seed, omega in training_jobs(budget, seeds):
         model, params, secs = train_agent(algorithm, budget, seed, omega, progress=progress)
         evals = [fly(model, algorithm, s, omega) for s in range(len(START_POINTS))]
         extra = {"train_seconds": round(secs, 1), "timesteps": int(model.num_timesteps),
@@ -411,7 +426,7 @@ def train(budget: str | None = None, seeds: Sequence[int] | None = None, progres
                  "reached_goal": [e["reached_goal"] for e in evals],
                  "avg_sinr_db": [round(e["avg_sinr_db"], 2) for e in evals],
                  "quality_floor": QUALITY_FLOOR}
-        written.append(save_pretrained(model, CHAPTER, pretrained_name(algorithm, seed, omega), command=command,
+        written.append(save_pretrained(model, CHAPTER, pretrained_name(algorithm, seed, omega, budget), command=command,
                                        seed=seed, budget=budget, env_params=params, extra=extra,
                                        ship=ship, force=force))
     return written
@@ -424,22 +439,24 @@ QUALITY_FLOOR = {"metric": "starts_reaching_goal", "min": 3, "episodes": len(STA
 def starts_reaching_goal(record: Any, episodes: int = len(START_POINTS)) -> float:
     """How many of the three starts a pretrained agent's greedy flight reaches the goal from."""
     omega = (record.env_params["config"]["omega1"], record.env_params["config"]["omega2"])
-    model = load_agent(record.algorithm, record.seed, omega)
+    model = load_agent(record.algorithm, record.seed, omega, record.budget)
     return float(sum(fly(model, record.algorithm, s, omega)["reached_goal"] for s in range(episodes)))
 
 
 def get_agents(budget: str, seeds: Sequence[int], omega: Sequence[float] = DEFAULT_OMEGA,
                progress: bool = False, use_pretrained: bool | None = None) -> dict[tuple[str, int], Any]:
-    """``{(algorithm, seed): model}``: pretrained at smoke/quick where shipped, trained otherwise."""
+    """``{(algorithm, seed): model}``: the pretrained agent of the budget's set
+    (:func:`navlab.budget.agent_set`: smoke and quick read the quick agents, full the full ones)
+    where one exists, trained otherwise (``use_pretrained=False``: always trained)."""
     budget = resolve_budget(budget)
     if use_pretrained is None:
-        use_pretrained = budget in ("smoke", "quick")
+        use_pretrained = True
     agents = {}
     for seed in seeds:
         for algorithm in ALGORITHMS:
             model = None
-            if use_pretrained and find_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega)) is not None:
-                model = load_agent(algorithm, seed, omega)
+            if use_pretrained and find_pretrained(CHAPTER, pretrained_name(algorithm, seed, omega, budget)) is not None:
+                model = load_agent(algorithm, seed, omega, budget)
             if model is None:
                 model, _, _ = train_agent(algorithm, budget, seed, omega, progress=progress)
             agents[(algorithm, seed)] = model

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from navlab import claims as C
-from navlab.budget import PerBudget, resolve_budget
+from navlab.budget import PerBudget, agent_set, resolve_budget
 from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, reward_terms, sample_layout, scenario_config
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import OUTCOME_LABELS, OUTCOMES, outcome_rates, pet, theoretical_mean_velocity, ttc
@@ -157,16 +157,6 @@ def env_params(scenario: str, agent: str, disturbance: bool = False, allocation:
     """The env parameters an agent is trained / evaluated with."""
     return USVParams(scenario=scenario, reward=reward_for(agent), allocation=allocation or chapter_allocation(),
                      disturbance=disturbance)
-
-
-def agent_set(budget: str | None) -> str:
-    """The agent set a budget trains and reads: ``"quick"`` for smoke and quick (smoke evaluates the
-    quick agents on a few episodes), ``"full"`` for full.
-
-    The full agents are a set of their own (named ``..._full_s<seed>``, see :func:`agent_file_name`)
-    rather than replacing the quick agents of the same name: issue #12 asks for both, so that the
-    quick tables stay reproducible from shipped agents once the paper-scale ones exist."""
-    return "full" if resolve_budget(budget) == "full" else "quick"
 
 
 def agent_file_name(scenario: str, agent: str, seed: int, ppo: str = DEFAULT_PPO, budget: str = "quick") -> str:
