@@ -14,20 +14,22 @@ from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pre
 RECORDS = list_pretrained("ch04", source="shipped")
 
 
-def test_shipped_set_is_the_reproduction_plans_quick_agents():
-    """Every shipped agent is a quick agent of the reproduction plan (or Exercise 3's), trained with
-    SB3's PPO defaults (or the named tuned sensitivity) on the force/moment action, with a curve."""
+def test_shipped_set_is_the_reproduction_plans_quick_and_full_agents():
+    """Every shipped agent is an agent of the reproduction plan at quick or at full (or Exercise 3's),
+    trained with SB3's PPO defaults (or the named tuned sensitivity) on the force/moment action, with
+    a curve; the full ones are named apart and recorded at full."""
     names = {r.name for r in RECORDS}
-    plan = {n for j in ch04.training_plan([0], replicates=[1, 2]) for n in j.names()}
+    plan = {n for b in ("quick", "full") for j in ch04.training_plan([0], replicates=[1, 2], budget=b) for n in j.names()}
     plan.add(ch04.custom_agent_name(ch04.exercise_reward(), "CA1", 0))
     assert names and names <= plan, f"not in the plan: {sorted(names - plan)}"
     # at least the CA1 grid of the primary seed and its D2 agent (what the chapter's claims need first)
     must = {ch04.agent_file_name("CA1", a, 0) for a in grid_names()} | {"CA1_C_2_1_D2_s0"}
     assert must <= names, f"missing: {sorted(must - names)}"
     total = sum(r.path.stat().st_size + r.path.with_suffix(".json").stat().st_size for r in RECORDS)
-    assert total < 16e6
+    assert total < 25e6  # 57 quick + up to 57 full agents of ~0.17 MB, and their records
     for r in RECORDS:
-        assert r.budget == "quick" and r.command.startswith("navlab train ch04 --budget quick"), r.name
+        b = "full" if "_full_s" in r.name else "quick"
+        assert r.budget == b and r.command.startswith(f"navlab train ch04 --budget {b}"), r.name
         assert r.env_params["allocation"] == "qp", r.name
         ppo = r.extra["ppo"]
         assert ppo["name"] in ch04.PPO_SETTINGS and ppo["n_steps"] == ch04.PPO_SETTINGS[ppo["name"]].n_steps
@@ -35,7 +37,7 @@ def test_shipped_set_is_the_reproduction_plans_quick_agents():
         if "_C_" in r.name:
             hist = r.extra["eval_history"]
             assert len(hist) >= 5 and all(0 <= h[1] <= 1 for h in hist), r.name
-            assert hist[-1][0] == r.extra["train_steps"] or r.name.endswith(f"_D2_s{r.seed}")
+            assert hist[-1][0] == r.extra["train_steps"] or "_D2_" in r.name
 
 
 @pytest.mark.parametrize("record", RECORDS, ids=[r.name for r in RECORDS])

@@ -117,7 +117,7 @@ class Ch03Config:
         quick=A2CHyper(7e-4, 0.9, 1e-4, n_envs=8, log_std_init=-1.0),
         full=A2CHyper(7e-4, 0.9, 1e-4, n_envs=1, log_std_init=0.0),
     )
-    seeds: PerBudget[tuple[int, ...]] = PerBudget(smoke=(0,), quick=(0, 1, 2), full=(0, 1, 2, 3, 4))
+    seeds: PerBudget[tuple[int, ...]] = PerBudget(smoke=(0,), quick=(0, 1, 2), full=(0, 1, 2))
     eval_every: PerBudget[int] = PerBudget(smoke=200, quick=2_000, full=10_000)
     train_start_jitter_m: float = 20.0
 
