@@ -10,8 +10,11 @@ from navlab.pretrained import list_pretrained, load_record_model
 SHIPPED = [r for r in list_pretrained("ch05", source="shipped")]
 
 
-def test_three_seeds_are_shipped():
-    assert sorted(r.seed for r in SHIPPED) == [0, 1, 2], "ship the agents with `navlab train ch05 --budget quick --seed 0-2 --ship`"
+def test_three_seeds_are_shipped_at_the_papers_scale():
+    assert sorted(r.seed for r in SHIPPED) == [0, 1, 2], "ship the agents with `navlab train ch05 --budget full --seed 0-2 --ship`"
+    # issue #10: full-budget agents (560k steps, ~1 400 episodes) for >= 3 seeds
+    assert all(r.budget == "full" and r.extra["steps_reached"] == T.TRAIN_STEPS("full") for r in SHIPPED)
+    assert all(r.extra["episodes"] >= 1_300 for r in SHIPPED)
 
 
 @pytest.mark.parametrize("rec", SHIPPED, ids=lambda r: r.name)
