@@ -59,20 +59,24 @@ def test_critic_target_check_accepts_the_right_answer(model):
     assert X.check_critic_target(lambda *a: None, model) == X.NOT_ATTEMPTED
 
 
+def _online(model, rewards, next_obs, dones):
+    """A plausible wrong critic target: the online networks instead of the target networks."""
+    with torch.no_grad():
+        s = torch.as_tensor(next_obs)
+        q = model.critic(s, model.actor(s))[0].numpy().ravel()
+    return rewards + model.gamma * (1 - dones) * q
+
+
+def _no_done(model, rewards, next_obs, dones):
+    """A plausible wrong critic target: bootstraps through terminal transitions."""
+    return _right(model, rewards, next_obs, np.zeros_like(dones))
+
+
 def test_critic_target_check_rejects_online_networks_and_missing_done(model):
-    def online(model, rewards, next_obs, dones):
-        with torch.no_grad():
-            s = torch.as_tensor(next_obs)
-            q = model.critic(s, model.actor(s))[0].numpy().ravel()
-        return rewards + model.gamma * (1 - dones) * q
-
-    def no_done(model, rewards, next_obs, dones):
-        return _right(model, rewards, next_obs, np.zeros_like(dones))
-
     with pytest.raises(AssertionError):
-        X.check_critic_target(online, model)
+        X.check_critic_target(_online, model)
     with pytest.raises(AssertionError):
-        X.check_critic_target(no_done, model)
+        X.check_critic_target(_no_done, model)
 
 
 def _reveals(msg, values, inputs=()):
@@ -102,27 +106,18 @@ def test_interaction_row_check_does_not_print_the_rows(slip):
 
 
 def test_critic_target_check_names_what_is_wrong_without_the_targets(model):
-    def online(model, rewards, next_obs, dones):
-        with torch.no_grad():
-            s = torch.as_tensor(next_obs)
-            q = model.critic(s, model.actor(s))[0].numpy().ravel()
-        return rewards + model.gamma * (1 - dones) * q
-
-    def no_done(model, rewards, next_obs, dones):
-        return _right(model, rewards, next_obs, np.zeros_like(dones))
-
     def reward_only(model, rewards, next_obs, dones):  # no bootstrap at all
         return np.asarray(rewards, float)
 
     batch = X.fixed_batch(model)
     want = _right(model, batch["rewards"], batch["next_obs"], batch["dones"])
     assert batch["dones"].any() and not batch["dones"].all()
-    for wrong, says in ((online, "non-terminal"), (no_done, "terminal transitions"), (reward_only, "non-terminal")):
+    for wrong, says in ((_online, "non-terminal"), (_no_done, "terminal transitions"), (reward_only, "non-terminal")):
         with pytest.raises(AssertionError) as info:
             X.check_critic_target(wrong, model)
         msg = str(info.value)
         assert says in msg
         assert _reveals(msg, want) == [], msg
     with pytest.raises(AssertionError) as info:
-        X.check_critic_target(no_done, model)
+        X.check_critic_target(_no_done, model)
     assert "non-terminal" not in str(info.value)  # only the terminal rows are off

@@ -56,6 +56,12 @@ def agent_set(budget: str | None = None) -> str:
     return "full" if resolve_budget(budget) == "full" else "quick"
 
 
+def agent_set_tag(budget: str | None = None) -> str:
+    """The part an agent's file name carries for its set (:func:`agent_set`): ``""`` for the quick
+    set (the names agents had before there were two sets), ``"full"`` for the full set."""
+    return "" if agent_set(budget) == "quick" else "full"
+
+
 @dataclass(frozen=True)
 class PerBudget(Generic[T]):
     """One value per budget, e.g. ``PerBudget(smoke=50, quick=2_000, full=20_000)``."""

@@ -92,6 +92,11 @@ ACTIONS_TABLE_4_1: tuple[tuple[int, int], ...] = (
 MAX_BUILDINGS = 3
 
 
+# what the current city and release 1's share: the three BSs and the 80 m block on the routes
+_BASE_STATIONS = (BaseStation(60.0, 330.0), BaseStation(420.0, 110.0), BaseStation(330.0, 440.0))
+_CENTRE_BLOCK = Building(x=200.0, y=360.0, width=80.0, depth=50.0, height=80.0)
+
+
 def default_scene() -> Scene:
     """The scene of Table 5.1 (the reproduction default since issue 12).
 
@@ -108,9 +113,9 @@ def default_scene() -> Scene:
         buildings=(
             Building(x=60.0, y=420.0, width=70.0, depth=60.0, height=110.0),
             Building(x=420.0, y=240.0, width=60.0, depth=90.0, height=105.0),
-            Building(x=200.0, y=360.0, width=80.0, depth=50.0, height=80.0),
+            _CENTRE_BLOCK,
         ),
-        base_stations=(BaseStation(60.0, 330.0), BaseStation(420.0, 110.0), BaseStation(330.0, 440.0)),
+        base_stations=_BASE_STATIONS,
     )
 
 
@@ -124,9 +129,9 @@ def release1_scene(radio=None) -> Scene:
         buildings=(
             Building(x=110.0, y=200.0, width=70.0, depth=60.0, height=110.0),
             Building(x=330.0, y=250.0, width=60.0, depth=90.0, height=105.0),
-            Building(x=200.0, y=360.0, width=80.0, depth=50.0, height=80.0),
+            _CENTRE_BLOCK,
         ),
-        base_stations=(BaseStation(60.0, 330.0), BaseStation(420.0, 110.0), BaseStation(330.0, 440.0)),
+        base_stations=_BASE_STATIONS,
         radio=radio if radio is not None else RadioParams(),
     )
 

@@ -32,7 +32,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from navlab.budget import PerBudget, agent_set, resolve_budget
+from navlab.budget import PerBudget, agent_set, agent_set_tag, resolve_budget
 from navlab.envs.connectivity_city import START_POINTS, CityConfig, ConnectivityCity, default_scene
 from navlab.envs.radio import Scene, heatmap
 from navlab.experiments.base import Experiment, ExperimentResult
@@ -367,8 +367,7 @@ def pretrained_name(algorithm: str, seed: int, omega: Sequence[float] = DEFAULT_
     """``dqn_w050-050_seed0``; an agent of the full set (:func:`navlab.budget.agent_set`)
     ``dqn_w050-050_full_seed0``, so that shipping the full agents keeps the quick ones."""
     w1, w2 = (int(round(100 * w)) for w in omega)
-    tag = "full" if agent_set(budget) == "full" else ""
-    return agent_name(_check_algorithm(algorithm).lower(), f"w{w1:03d}-{w2:03d}", tag, f"seed{seed}")
+    return agent_name(_check_algorithm(algorithm).lower(), f"w{w1:03d}-{w2:03d}", agent_set_tag(budget), f"seed{seed}")
 
 
 def current_env_params(algorithm: str, omega: Sequence[float] = DEFAULT_OMEGA,
@@ -444,13 +443,11 @@ def starts_reaching_goal(record: Any, episodes: int = len(START_POINTS)) -> floa
 
 
 def get_agents(budget: str, seeds: Sequence[int], omega: Sequence[float] = DEFAULT_OMEGA,
-               progress: bool = False, use_pretrained: bool | None = None) -> dict[tuple[str, int], Any]:
+               progress: bool = False, use_pretrained: bool = True) -> dict[tuple[str, int], Any]:
     """``{(algorithm, seed): model}``: the pretrained agent of the budget's set
     (:func:`navlab.budget.agent_set`: smoke and quick read the quick agents, full the full ones)
     where one exists, trained otherwise (``use_pretrained=False``: always trained)."""
     budget = resolve_budget(budget)
-    if use_pretrained is None:
-        use_pretrained = True
     agents = {}
     for seed in seeds:
         for algorithm in ALGORITHMS:

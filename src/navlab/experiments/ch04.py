@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from navlab import claims as C
-from navlab.budget import PerBudget, agent_set, resolve_budget
+from navlab.budget import PerBudget, agent_set, agent_set_tag, resolve_budget
 from navlab.envs.usv import RewardConfig, USVEnv, USVParams, grid_names, reward_terms, sample_layout, scenario_config
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import OUTCOME_LABELS, OUTCOMES, outcome_rates, pet, theoretical_mean_velocity, ttc
@@ -162,8 +162,7 @@ def env_params(scenario: str, agent: str, disturbance: bool = False, allocation:
 def agent_file_name(scenario: str, agent: str, seed: int, ppo: str = DEFAULT_PPO, budget: str = "quick") -> str:
     """``CA1_C_2_3_s0``; with another PPO setting than SB3's defaults ``CA1_C_2_3_tuned_s0``; an agent of
     the full set (``budget="full"``, :func:`agent_set`) ``CA1_C_2_3_full_s0`` / ``CA1_C_2_3_tuned_full_s0``."""
-    tag = "full" if agent_set(budget) == "full" else ""
-    return agent_name(scenario, agent, "" if ppo == DEFAULT_PPO else ppo, tag, f"s{seed}")
+    return agent_name(scenario, agent, "" if ppo == DEFAULT_PPO else ppo, agent_set_tag(budget), f"s{seed}")
 
 
 def build_ppo(env: USVEnv, seed: int, ppo: str | PPOConfig | None = None) -> Any:
