@@ -53,6 +53,17 @@ def test_findings_follow_the_numbers():
     assert c[HIGH] == "no"
 
 
+def test_all_nine_claim_waits_for_every_grid_agent():
+    """One CA2 agent at 100 % is not "the grid agents reach the target in > 98 %" (a partial sweep said yes)."""
+    one = ch04.claims({"CA2": _episodes({"C_1_1": 1.0})}).set_index("claim")
+    assert one.loc[CA2_98, "holds"] == "undetermined"
+    assert "8/9 agents without episodes" in one.loc[CA2_98, "evidence"] and "(1 of 9 agents)" in one.loc[CA2_98, "ours"]
+    all_nine = ch04.claims({"CA2": _episodes({g: 1.0 for g in grid_names()})}).set_index("claim")
+    assert all_nine.loc[CA2_98, "holds"] == "yes" and "of 9 agents" not in all_nine.loc[CA2_98, "ours"]
+    one_low = _episodes({g: (0.5 if g == "C_3_2" else 1.0) for g in grid_names()})
+    assert ch04.claims({"CA2": one_low}).set_index("claim").loc[CA2_98, "holds"] == "partly"
+
+
 def test_several_seeds_must_agree_beyond_their_spread():
     """Pooled over seeds a gap can look certain while one seed contradicts it: then it is undetermined."""
     grid = grid_names()

@@ -1304,15 +1304,23 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
         from navlab.papers import table
 
         ep2 = episodes["CA2"]
-        per = {n: _counts(ep2, [n]) for n in grid if n in set(ep2["name"])} or {n: (0, 0) for n in grid}
+        per = {n: _counts(ep2, [n]) for n in grid}
         paper2 = table(STUDY, "table3").set_index("name")
+        # a claim about all nine agents: any agent without episodes leaves it undetermined (combine()
+        # alone would call one evaluated agent at 100 % a "yes", or 1 yes + 8 missing a "partly")
+        missing = [n for n, (_, n_) in per.items() if not n_]
+        agents98 = C.combine({n: C.rate_at_least(k, n_, 0.98, name=n) for n, (k, n_) in per.items()}, what="agents")
+        if missing:
+            agents98 = C.undetermined(f"rule: every grid agent at least 98 % with its Wilson 95 % interval; "
+                                      f"{len(missing)}/{len(grid)} agents without episodes ({', '.join(missing)}); "
+                                      f"{agents98.evidence}")
         rows.append(C.claim("CA2: the grid agents reach the target in more than 98 % of episodes (§3.2: 'most'; "
                             "Table 3: all nine ≥ 98 %)",
                             f"lowest {paper2.loc[grid, 'target_reached'].min():.1f} % (Table 3)",
                             (f"lowest {min(100 * k / n for k, n in per.values() if n):.1f} %"
-                             if any(n for _, n in per.values()) else "not evaluated"),
-                            C.combine({n: C.rate_at_least(k, n_, 0.98, name=n) for n, (k, n_) in per.items()},
-                                      what="agents")))
+                             f"{f' ({len(grid) - len(missing)} of {len(grid)} agents)' if missing else ''}"
+                             if len(missing) < len(grid) else "not evaluated"),
+                            agents98))
     if "CA3" in episodes:
         ep3 = episodes["CA3"]
         k_col, n3 = _counts(ep3, grid, ("collision",))
