@@ -64,7 +64,7 @@ def test_shipped_table1_methods_have_three_seeds():
     names = {r.name for r in pretrained.list_pretrained("ch06", source="shipped")}
     if not names:
         pytest.skip("no shipped ch06 agents")
-    assert {ch06.file_name(n, s) for n in ch06.TABLE1_AGENTS for s in (0, 1, 2)} <= names
+    assert {ch06.file_name(n, s, "quick") for n in ch06.TABLE1_AGENTS for s in (0, 1, 2)} <= names
 
 
 TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(40, 20, 20), random_steps=20, max_steps=30,

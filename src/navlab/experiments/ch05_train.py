@@ -16,19 +16,19 @@ noise generators restart from the saved seed state), which the records say.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
+from navlab.agents.sb3.checkpoint import run_lock, save_checkpoint
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.servo import ServoEnv, ServoParams, rollout_tracking
-from navlab.fileio import atomic_save, atomic_write_text
+from navlab.fileio import atomic_write_text
 from navlab.paths import REPO_ROOT
 
 __all__ = ["TRAIN_STEPS", "EVAL_EVERY", "VALIDATION_SEED", "validation_starts", "validation_score", "run_dir",
@@ -90,30 +90,6 @@ def read_state(seed: int, budget: str | None = None) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-@contextlib.contextmanager
-def _locked(folder: Path) -> Iterator[None]:
-    """Hold an exclusive lock on a run folder (two processes must never train the same run)."""
-    import fcntl
-
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".lock", "w") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise RuntimeError(f"run {folder} is being trained by another process; wait for it or set "
-                               "$NAVLAB_CH05_RUNS to another folder") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
-def _save_model(model: Any, path: Path, replay: bool = False) -> None:
-    atomic_save(lambda name: model.save(name, exclude=["replay_buffer", "rollout_buffer"]), path, ".zip")
-    if replay:
-        atomic_save(model.save_replay_buffer, path.with_name(path.stem + "_replay.pkl"), ".pkl")
-
-
 def selection(state: dict[str, Any], budget: str) -> dict[str, Any]:
     """The validation entry selected for ``budget``: the best score among evaluations at or before
     ``TRAIN_STEPS(budget)`` (the earliest on a tie)."""
@@ -155,7 +131,7 @@ def train_seed(seed: int, budget: str | None = None, progress: bool = False, ste
     torch.set_num_threads(1)
     budget = resolve_budget(budget)
     folder = run_dir(seed, budget)
-    with _locked(folder):
+    with run_lock(folder, "wait for it or set $NAVLAB_CH05_RUNS to another folder"):
         return _train_seed(seed, budget, progress, steps, folder)
 
 
@@ -199,7 +175,7 @@ def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folde
         val = validation_score(model, params)
         state["validation"].append({"step": state["steps_done"], **{k: round(v, 4) for k, v in val.items()}})
         if state["best"] is None or val["score"] > state["best"]["score"]:
-            _save_model(model, folder / "best.zip")
+            save_checkpoint(model, folder / "best.zip")
             shutil.copyfile(folder / "best.zip", folder / f"best_step{state['steps_done']}.zip")
             state["best"] = {"step": state["steps_done"], **val}
         state["wall_s"] = round(state["wall_s"] + time.time() - t0, 1)
@@ -208,7 +184,7 @@ def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folde
             if TRAIN_STEPS(b) == state["steps_done"]:
                 shutil.copyfile(folder / "best.zip", folder / f"best_{b}.zip")
                 state.setdefault("milestones", {})[b] = {"wall_s": state["wall_s"], **state["best"]}
-        _save_model(model, latest, replay=True)
+        save_checkpoint(model, latest, replay=True)
         atomic_write_text(folder / "state.json", json.dumps(state) + "\n")
         if bar is not None:
             bar.update(chunk)

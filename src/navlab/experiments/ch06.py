@@ -36,14 +36,14 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-from stable_baselines3.common.callbacks import BaseCallback
 
 from navlab import claims as C
-from navlab.agents.safersac.algorithm import AASPConfig, LossRecorder, SaferSAC
+from navlab.agents.safersac.algorithm import AASPConfig, SaferSAC
 from navlab.agents.safersac.extractor import ObstacleSetExtractor
 from navlab.agents.safersac.fper import FPERReplayBuffer, PERReplayBuffer
 from navlab.agents.safersac.observation import ObsLayout, SaferSACObservation
-from navlab.budget import PerBudget, resolve_budget
+from navlab.agents.sb3.callbacks import EpisodeRecorder, LossRecorder
+from navlab.budget import PerBudget, agent_set_tag, resolve_budget
 from navlab.envs.aero.ch06 import CURRICULUM, VALIDATION, Ch06Params, SaferSACNavEnv, lidar_paper_angles
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.metrics import spl
@@ -113,7 +113,7 @@ CONFIG: PerBudget[Ch06Config] = PerBudget(
     quick=Ch06Config(scale=0.4, max_steps=150, stage_steps=(4000, 1500, 1500), random_steps=500,
                      buffer_size=30_000, batch_size=128, net_arch=(64, 64), eval_episodes=10),
     full=Ch06Config(scale=1.0, max_steps=400, stage_steps=(120_000, 50_000, 50_000), random_steps=10_000,
-                    buffer_size=200_000, batch_size=256, net_arch=(256, 256), eval_episodes=30),
+                    buffer_size=200_000, batch_size=256, net_arch=(256, 256), eval_episodes=200),
 )
 
 
@@ -172,27 +172,61 @@ def build_model(spec: AgentSpec, env: Any, cfg: Ch06Config, seed: int) -> Any:
                     replay_buffer_class=buffer_cls, replay_buffer_kwargs=kwargs, **common)
 
 
-class EpisodeRecorder(BaseCallback):
-    """SB3 callback collecting ``(timestep, return, outcome)`` of every training episode (Monitor's info)."""
+CHECKPOINT_EVERY = PerBudget(smoke=None, quick=None, full=10_000)
+"""Timesteps per checkpointed chunk (``None``: each curriculum stage in one ``learn`` call, no checkpoint).
 
-    def __init__(self) -> None:
-        super().__init__()
-        self.episodes: list[tuple[int, float, str]] = []
-
-    def _on_step(self) -> bool:
-        for info in self.locals.get("infos", []):
-            if "episode" in info:
-                self.episodes.append((int(self.num_timesteps), float(info["episode"]["r"]), str(info.get("outcome"))))
-        return True
+At full an agent trains for hours (≈ 25 SaferSAC steps/s on a loaded core), so it runs in chunks of 10 000
+steps (≈ 7 min) and writes its model, replay buffer and histories after each (:func:`train_run_dir`)."""
 
 
-def train_agent(name: str, seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, dict]:
-    """Train agent ``name`` through the curriculum; returns ``(model, extra)`` (histories, timing)."""
+def train_run_dir(name: str, seed: int, budget: str | None = None) -> Path:
+    """``results/ch06/train/<agent file name>/`` (git-ignored; ``$NAVLAB_CH06_RUNS`` moves the root): the
+    checkpoints of a chunked training run (:data:`CHECKPOINT_EVERY`)."""
+    import os
+
+    from navlab.paths import REPO_ROOT
+
+    root = os.environ.get("NAVLAB_CH06_RUNS")
+    return (Path(root) if root else REPO_ROOT / "results" / "ch06" / "train") / file_name(name, seed, budget)
+
+
+def _stage_of(step: int, stage_steps: Sequence[int]) -> int:
+    """Index of the curriculum stage that timestep ``step`` (steps done so far) falls in."""
+    edges = np.cumsum(stage_steps)
+    return int(min(np.searchsorted(edges, step, side="right"), len(stage_steps) - 1))
+
+
+def train_agent(name: str, seed: int, budget: str | None = None, progress: bool = False,
+                run_dir: str | Path | None = None, chunk: int | None = None) -> tuple[Any, dict]:
+    """Train agent ``name`` through the curriculum; returns ``(model, extra)`` (histories, timing).
+
+    Each stage opens with ``random_steps`` uniform actions and no updates. Where :data:`CHECKPOINT_EVERY` sets
+    a chunk (full; or ``chunk`` / ``run_dir`` are given) the run is resumable: it trains in chunks inside
+    :func:`train_run_dir` (or ``run_dir``) and after each writes ``latest.zip``, ``latest_replay.pkl`` and
+    ``state.json`` (steps done, stage starts, the full loss and episode histories); a call that finds them
+    continues from the last chunk. A resumed run is not bit-identical to an uninterrupted one (the episode in
+    progress is cut, the perception tracker and the random generators restart from a seed derived from the
+    steps done); ``extra["resumed_at"]`` lists where. SaferSAC's β annealing follows the stage
+    (``SaferSAC.beta_span``), not the chunk.
+    """
     import torch
 
+    torch.set_num_threads(1)
+    budget = resolve_budget(budget)
+    cfg = CONFIG(budget)
+    chunk = chunk if chunk is not None else CHECKPOINT_EVERY(budget)
+    if chunk is None and run_dir is None:
+        return _train_in_one_go(name, seed, budget, progress)
+    from navlab.agents.sb3.checkpoint import run_lock
+
+    folder = Path(run_dir) if run_dir is not None else train_run_dir(name, seed, budget)
+    with run_lock(folder, "wait for it, or set $NAVLAB_CH06_RUNS to another folder"):
+        return _train_chunked(name, seed, budget, progress, folder, int(chunk or max(cfg.stage_steps)))
+
+
+def _train_in_one_go(name: str, seed: int, budget: str, progress: bool) -> tuple[Any, dict]:
     from navlab.seeding import seed_everything
 
-    torch.set_num_threads(1)
     spec, cfg = AGENTS[name], CONFIG(budget)
     seed_everything(seed)
     env = make_env(spec, cfg, CURRICULUM[0])
@@ -208,15 +242,107 @@ def train_agent(name: str, seed: int, budget: str | None = None, progress: bool 
         model.learn(cfg.stage_steps[i], callback=[losses, episodes], reset_num_timesteps=(i == 0),
                     progress_bar=progress)
     seconds = time.perf_counter() - t0
-    extra = {
-        "agent": name, "label": spec.label, "train_seconds": round(seconds, 1),
-        "steps_per_second": round(sum(cfg.stage_steps) / max(seconds, 1e-9), 2),
-        "stage_start": stage_start, "curriculum": list(CURRICULUM), "config": cfg.as_dict(),
-        "actor_loss": [[int(t), float(a)] for t, a, _ in losses.history],
-        "train_episodes": [[t, r, o] for t, r, o in episodes.episodes],
-    }
+    extra = _train_extra(name, cfg, seconds, stage_start, losses.history, episodes.episodes)
     if isinstance(model.replay_buffer, FPERReplayBuffer):
         extra["buffer_sizes"] = model.replay_buffer.buffer_sizes()
+    return model, compact_history(extra)
+
+
+def _train_extra(name: str, cfg: Ch06Config, seconds: float, stage_start: Sequence[int], losses: Sequence,
+                 episodes: Sequence) -> dict[str, Any]:
+    return {
+        "agent": name, "label": AGENTS[name].label, "train_seconds": round(seconds, 1),
+        "steps_per_second": round(sum(cfg.stage_steps) / max(seconds, 1e-9), 2),
+        "stage_start": [int(x) for x in stage_start], "curriculum": list(CURRICULUM), "config": cfg.as_dict(),
+        "actor_loss": [[int(t), float(a)] for t, a, *_ in losses],
+        "train_episodes": [[int(t), float(r), str(o)] for t, r, o in episodes],
+    }
+
+
+def _model_class(spec: AgentSpec) -> Any:
+    from stable_baselines3 import SAC, TD3
+
+    return {"sac": SAC, "td3": TD3, "safersac": SaferSAC}[spec.algorithm]
+
+
+def _train_chunked(name: str, seed: int, budget: str, progress: bool, folder: Path, chunk: int
+                   ) -> tuple[Any, dict]:
+    import json
+
+    from navlab.agents.sb3.checkpoint import replay_path, save_checkpoint
+    from navlab.fileio import atomic_write_text
+    from navlab.seeding import seed_everything
+
+    spec, cfg = AGENTS[name], CONFIG(budget)
+    total = int(sum(cfg.stage_steps))
+    starts = [int(x) for x in np.concatenate([[0], np.cumsum(cfg.stage_steps)[:-1]])]
+    latest, state_file = folder / "latest.zip", folder / "state.json"
+    training = {k: v for k, v in cfg.as_dict().items() if k != "eval_episodes"}  # evaluation may change later
+    ident = json.loads(json.dumps({"agent": name, "seed": int(seed), "budget": budget, "config": training,
+                                   "env_params": recorded_env_params(spec, cfg)}))
+    state = json.loads(state_file.read_text()) if state_file.exists() else None
+    if state is not None and latest.exists():
+        if {k: state.get(k) for k in ident} != ident:
+            raise ValueError(f"run {folder} was made with another agent, budget, config or env parameters; "
+                             "move it away to train again")
+        done = int(state["steps_done"])
+        env = make_env(spec, cfg, CURRICULUM[_stage_of(done, cfg.stage_steps)])
+        model = _model_class(spec).load(latest, env=env, device="cpu")
+        if done < total:
+            model.load_replay_buffer(str(replay_path(latest)))
+            if isinstance(model.replay_buffer, FPERReplayBuffer):
+                model.replay_buffer.clear_staged()  # the cut episode never ends
+        model._last_obs = None  # the env is new: learn() resets it before the next step
+        seed_everything(seed + 7919 * (done // chunk + 1), env)
+        state["resumed_at"].append(done)
+    else:
+        seed_everything(seed)
+        env = make_env(spec, cfg, CURRICULUM[0])
+        model = build_model(spec, env, cfg, seed)
+        state = {**ident, "steps_done": 0, "stage_start": [], "actor_loss": [], "train_episodes": [],
+                 "wall_s": 0.0, "resumed_at": [], "chunk_wall": []}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=int(state["steps_done"]), desc=f"{spec.label} seed {seed}", leave=False)
+    while state["steps_done"] < total:
+        done = int(state["steps_done"])
+        stage = _stage_of(done, cfg.stage_steps)
+        stage_end = starts[stage] + cfg.stage_steps[stage]
+        if done == starts[stage]:  # a stage opens: its level, random actions without updates
+            if stage > 0:
+                model.set_env(make_env(spec, cfg, CURRICULUM[stage]))
+            model.learning_starts = starts[stage] + cfg.random_steps
+            state["stage_start"].append(starts[stage])
+        if spec.algorithm == "safersac":
+            model.beta_span = (starts[stage], stage_end)  # β annealed over the stage, as one learn() call would
+        n = min(chunk, stage_end - done)
+        losses, episodes = LossRecorder(), EpisodeRecorder()
+        t0 = time.perf_counter()
+        model.learn(n, callback=[losses, episodes], reset_num_timesteps=(done == 0), progress_bar=False)
+        state["wall_s"] = round(state["wall_s"] + time.perf_counter() - t0, 1)
+        state["steps_done"] = int(model.num_timesteps)
+        state["actor_loss"] += [[int(t), float(a)] for t, a, _ in losses.history]
+        state["train_episodes"] += [[int(t), float(r), str(o)] for t, r, o in episodes.episodes]
+        state["chunk_wall"].append([state["steps_done"], state["wall_s"]])
+        if isinstance(model.replay_buffer, FPERReplayBuffer):
+            state["buffer_sizes"] = model.replay_buffer.buffer_sizes()
+        last = state["steps_done"] >= total
+        save_checkpoint(model, latest, replay=not last)
+        atomic_write_text(state_file, json.dumps(state) + "\n")
+        if last and replay_path(latest).exists():
+            replay_path(latest).unlink()  # hundreds of MB, no longer needed once the run is complete
+        if bar is not None:
+            bar.update(n)
+    if bar is not None:
+        bar.close()
+    extra = _train_extra(name, cfg, state["wall_s"], state["stage_start"], state["actor_loss"],
+                         state["train_episodes"])
+    extra["resumed_at"] = list(state["resumed_at"])
+    extra["checkpoint_every"] = chunk
+    if "buffer_sizes" in state:
+        extra["buffer_sizes"] = state["buffer_sizes"]
     return model, compact_history(extra)
 
 
@@ -332,8 +458,17 @@ def compact_records(source: str = "shipped", max_points: int = HISTORY_POINTS) -
     return written
 
 
-def file_name(name: str, seed: int) -> str:
-    return agent_name(name, f"s{seed}")
+def agent_key(record_name: str) -> str:
+    """The :data:`AGENTS` key of a record's file name (:func:`file_name` read back): ``safersac_full_s0`` →
+    ``safersac``."""
+    base = record_name.rsplit("_s", 1)[0]
+    return base[: -len("_full")] if base.endswith("_full") else base
+
+
+def file_name(name: str, seed: int, budget: str | None = None) -> str:
+    """``safersac_s0`` for the quick set (smoke and quick), ``safersac_full_s0`` for the full set
+    (:func:`navlab.budget.agent_set`): the full agents ship beside the quick ones the classroom reads."""
+    return agent_name(name, agent_set_tag(budget), f"s{seed}")
 
 
 def get_agent(name: str, seed: int, budget: str, progress: bool = False, command: str | None = None,
@@ -345,7 +480,7 @@ def get_agent(name: str, seed: int, budget: str, progress: bool = False, command
         model, extra = train_agent(name, seed, budget, progress)
         extra["quality_floor"] = quality_floor(model, name, budget)
         return model, extra
-    return get_or_train(CHAPTER, file_name(name, seed), env_params=recorded_env_params(spec, cfg), train_fn=fn,
+    return get_or_train(CHAPTER, file_name(name, seed, budget), env_params=recorded_env_params(spec, cfg), train_fn=fn,
                         budget=budget, seed=seed, command=command or f"navlab train ch06 --budget {budget} --seed {seed}",
                         ship=ship)
 
@@ -427,7 +562,7 @@ def agent_quality(record: Any, episodes: int) -> float:
     """The ``quality_floor`` metric of a pretrained record, measured again (the shipped-agent test)."""
     from navlab.pretrained import load_record_model
 
-    name = record.name.rsplit("_s", 1)[0]
+    name = agent_key(record.name)
     cfg = CONFIG(record.budget)
     model = load_record_model(record, recorded_env_params(AGENTS[name], cfg))
     return float(evaluate(model, name, "map2", episodes, record.budget)["success"].mean())
@@ -449,7 +584,11 @@ def sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str] | N
         if unknown:
             raise ValueError(f"unknown agents {unknown}; choose from {', '.join(names)}")
         chosen = which.split(",")
-    return [SweepRun(f"{n}_s{s}_{budget}", {"agent": n, "seed": int(s), "budget": budget})
+    ship = str((options or {}).get("ship", "0")).lower()
+    if ship not in ("0", "1", "true", "false"):
+        raise ValueError(f"ship must be 0 or 1, got {ship!r}")
+    extra = {"ship": True} if ship in ("1", "true") else {}
+    return [SweepRun(f"{n}_s{s}_{budget}", {"agent": n, "seed": int(s), "budget": budget, **extra})
             for s in seeds for n in (chosen if which else agents_for_seed(budget, int(s)))]
 
 
@@ -457,7 +596,10 @@ def sweep_run_one(params: Mapping[str, Any]) -> dict:
     """One sweep run: get (or train) the agent and evaluate it (Table 1's methods on all three maps, the
     ablation/θ_obs agents on Map 2); the episode rows as JSON."""
     name, budget = params["agent"], params["budget"]
-    model, record = get_agent(name, int(params["seed"]), budget)
+    seed = int(params["seed"])
+    model, record = get_agent(name, seed, budget, ship=bool(params.get("ship", False)),
+                              command=f"navlab train ch06 --budget {budget} --seed {seed}"
+                                      f"{' --ship' if params.get('ship') else ''}")
     maps = VALIDATION if name in TABLE1_AGENTS else ("map2",)
     ep = pd.concat([evaluate(model, name, level, CONFIG(budget).eval_episodes, budget) for level in maps],
                    ignore_index=True)
@@ -471,7 +613,9 @@ def sweep_summarise(results: list[dict]) -> pd.DataFrame:
 
 
 SWEEP = Sweep(runs=sweep_runs, run_one=sweep_run_one,
-              options={"agents": "comma-separated subset of the agents (default: all of Tables 1-3)"}, summarise=sweep_summarise)
+              options={"agents": "comma-separated subset of the agents (default: all of Tables 1-3)",
+                       "ship": "1: a trained agent goes into the shipped set, data/pretrained/ch06/ (default 0: yours)"},
+              summarise=sweep_summarise)
 
 
 # ---------------------------------------------------------------------------------------------- claims
@@ -592,7 +736,7 @@ def available_agent(name: str, seed: int, budget: str) -> Any | None:
     from navlab.budget import BUDGETS
     from navlab.pretrained import diff_params
 
-    rec = find_pretrained(CHAPTER, file_name(name, seed))
+    rec = find_pretrained(CHAPTER, file_name(name, seed, budget))
     if rec is None or BUDGETS.index(rec.budget) < BUDGETS.index(budget):
         return None
     if diff_params(rec.env_params, recorded_env_params(AGENTS[name], CONFIG(budget))):
@@ -648,7 +792,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     for seed in seeds:
         for name in TABLE1_AGENTS:
             if not usable[(name, seed)]:
-                missing.append(file_name(name, seed))
+                missing.append(file_name(name, seed, budget))
                 continue
             model, rec = get_agent(name, seed, budget, progress=progress)
             records[name].append(rec)
@@ -665,7 +809,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
             if usable[(r.params["agent"], r.params["seed"])]:
                 runs.append(r)
             else:
-                missing.append(file_name(r.params["agent"], r.params["seed"]))
+                missing.append(file_name(r.params["agent"], r.params["seed"], budget))
         run_sweep(runs, sweep_run_one, out, n_jobs=n_jobs, progress=progress, desc="ch06 ablations + θ_obs")
         wanted = {r.run_id for r in runs}
         for res in load_results(out):
@@ -745,7 +889,7 @@ def ship_user_agent(rec: Any, command: str) -> Path:
     """
     from navlab.pretrained import load_record_model
 
-    name = rec.name.rsplit("_s", 1)[0]
+    name = agent_key(rec.name)
     model = load_record_model(rec, recorded_env_params(AGENTS[name], CONFIG(rec.budget)))
     extra = compact_history(rec.extra)
     extra["shipped"] = {"command": command, "from": f"results/pretrained/{CHAPTER}/{rec.path.name}"}
@@ -769,17 +913,17 @@ def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str
     for seed in seeds:
         for name in (agents or agents_for_seed(budget, seed)):
             spec, cfg = AGENTS[name], CONFIG(budget)
-            rec = _find(CHAPTER, file_name(name, seed), "shipped" if ship else "user")
+            rec = _find(CHAPTER, file_name(name, seed, budget), "shipped" if ship else "user")
             if not force and _usable(rec, name, budget):
                 written.append(rec.path)
                 continue
-            user = _find(CHAPTER, file_name(name, seed), "user") if ship else None
+            user = _find(CHAPTER, file_name(name, seed, budget), "user") if ship else None
             if not force and _usable(user, name, budget):
                 written.append(ship_user_agent(user, command))
                 continue
             model, extra = train_agent(name, seed, budget, progress)
             extra["quality_floor"] = quality_floor(model, name, budget)
-            written.append(save_pretrained(model, CHAPTER, file_name(name, seed),
+            written.append(save_pretrained(model, CHAPTER, file_name(name, seed, budget),
                                            command=command, seed=seed,
                                            budget=budget, env_params=recorded_env_params(spec, cfg), extra=extra,
                                            ship=ship, force=force))

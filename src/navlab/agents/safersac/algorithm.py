@@ -29,11 +29,11 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3 import SAC
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
 from navlab.agents.safersac.aasp import adaptive_bounds_batch, map_action, zone_statistics
 from navlab.agents.safersac.fper import FPERReplayBuffer
+from navlab.agents.sb3.callbacks import LossRecorder  # re-exported: it lived here first
 
 __all__ = ["AASPConfig", "SaferSAC", "LossRecorder"]
 
@@ -101,28 +101,6 @@ class AASPConfig:
         return np.stack([v, wmin, wmax], axis=-1)
 
 
-class LossRecorder(BaseCallback):
-    """Records ``train/actor_loss`` (and the critic loss) after every update, for the loss curves of Fig. 6.
-
-    Works for SB3 ``SAC``, ``TD3`` and :class:`SaferSAC` alike (reads the logger's pending values).
-    ``history`` is a list of ``(num_timesteps, actor_loss, critic_loss)``.
-    """
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.history: list[tuple[int, float, float]] = []
-        self._last_n_updates = -1
-
-    def _on_step(self) -> bool:
-        n = getattr(self.model, "_n_updates", 0)
-        vals = self.model.logger.name_to_value
-        if n != self._last_n_updates and "train/actor_loss" in vals:
-            self.history.append((int(self.num_timesteps), float(vals["train/actor_loss"]),
-                                 float(vals.get("train/critic_loss", np.nan))))
-            self._last_n_updates = n
-        return True
-
-
 class SaferSAC(SAC):
     """SAC + FPER + AASP/ray mapping. Extra arguments:
 
@@ -137,6 +115,7 @@ class SaferSAC(SAC):
         self.aasp = aasp
         self.beta_final = float(beta_final)
         self._beta0: float | None = None
+        self.beta_span: tuple[int, int] | None = None  # see _beta_progress
         if isinstance(replay_buffer_class, type) and issubclass(replay_buffer_class, FPERReplayBuffer):
             rbk = dict(kwargs.get("replay_buffer_kwargs") or {})
             rbk.setdefault("seed", kwargs.get("seed"))  # the buffer's own sampling generator follows the seed
@@ -197,6 +176,17 @@ class SaferSAC(SAC):
         mapped = self._map_u(np.asarray(observation), u)
         return mapped.reshape(shape).astype(actions.dtype), state
 
+    # ---------------------------------------------------------------- β schedule
+    def _beta_progress(self) -> float:
+        """Fraction of the annealing done: of the current ``learn`` call by default (SB3's progress), or of
+        :attr:`beta_span` ``(first, last)`` timesteps when set, so that a stage trained in several ``learn``
+        chunks (a checkpointed paper-scale run) anneals exactly as one call over the stage would."""
+        span = getattr(self, "beta_span", None)
+        if span is None:
+            return 1.0 - self._current_progress_remaining
+        first, last = span
+        return float(min(max((self.num_timesteps - first) / max(last - first, 1), 0.0), 1.0))
+
     # ---------------------------------------------------------------- SAC update with Eqs. 11-12 and FPER
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
@@ -209,7 +199,7 @@ class SaferSAC(SAC):
         if prioritized:  # β annealing toward 1 (Schaul et al.)
             if self._beta0 is None:
                 self._beta0 = float(buf.beta)
-            buf.beta = self._beta0 + (self.beta_final - self._beta0) * (1.0 - self._current_progress_remaining)
+            buf.beta = self._beta0 + (self.beta_final - self._beta0) * self._beta_progress()
 
         ent_coef_losses, ent_coefs, actor_losses, critic_losses = [], [], [], []
         for gradient_step in range(gradient_steps):

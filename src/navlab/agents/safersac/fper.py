@@ -211,19 +211,40 @@ class FPERReplayBuffer(ReplayBuffer):
         self.info_keys = {**DEFAULT_INFO_KEYS, **(info_keys or {})}
         self.rng = np.random.default_rng(seed)
         flat = self.buffer_size * self.n_envs
-        main_arrays = {  # the main buffer reuses SB3's arrays (views), so nothing is allocated twice
-            "obs": self.observations.reshape(flat, *self.obs_shape),
-            "next_obs": self.next_observations.reshape(flat, *self.obs_shape),
-            "actions": self.actions.reshape(flat, self.action_dim),
-            "rewards": self.rewards.reshape(flat),
-            "dones": self.dones.reshape(flat),
-        }
+        main_arrays = self._main_views()  # the main buffer reuses SB3's arrays (views): nothing allocated twice
         odt, adt = observation_space.dtype, self._maybe_cast_dtype(action_space.dtype)
         self.stores: list[_Store | None] = [_Store(flat, self.obs_shape, odt, self.action_dim, adt, main_arrays)]
         for name, cf, f in zip(BUFFER_NAMES[1:], self.capacity_fractions[1:], fr[1:]):
             cap = max(int(flat * cf), 1)
             self.stores.append(_Store(cap, self.obs_shape, odt, self.action_dim, adt) if f > 0 else None)
         self._staged: list[list[tuple[np.ndarray, ...]]] = [[] for _ in range(self.n_envs)]
+
+    # ------------------------------------------------------------------ pickling (save_replay_buffer)
+    def _main_views(self) -> dict[str, np.ndarray]:
+        flat = self.buffer_size * self.n_envs
+        return {"obs": self.observations.reshape(flat, *self.obs_shape),
+                "next_obs": self.next_observations.reshape(flat, *self.obs_shape),
+                "actions": self.actions.reshape(flat, self.action_dim),
+                "rewards": self.rewards.reshape(flat), "dones": self.dones.reshape(flat)}
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the main store's arrays are views of SB3's; pickle would write them twice and unpickle them as
+        # copies that no longer share memory, so they are left out and made views again on load
+        state = self.__dict__.copy()
+        main = self.stores[0]
+        stores = list(self.stores)
+        stores[0] = _Store.__new__(_Store)
+        stores[0].__dict__.update({k: v for k, v in main.__dict__.items() if k != "a"})
+        state["stores"] = stores
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.stores[0].a = self._main_views()
+
+    def clear_staged(self) -> None:
+        """Drop the transitions staged for the success buffer (an episode cut short, e.g. by a resume)."""
+        self._staged = [[] for _ in range(self.n_envs)]
 
     # ------------------------------------------------------------------ storing
     def add(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray, reward: np.ndarray,

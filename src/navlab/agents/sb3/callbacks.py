@@ -4,13 +4,18 @@
 * :class:`BestCheckpointCallback` — every ``every`` timesteps, score the current policy with a
   function the chapter gives (on fixed *validation* episodes, never the test ones), keep the best
   policy weights, restore them at the end, and record the score history (``history``) that
-  pretrained records keep as ``eval_history`` for training-curve figures.
+  pretrained records keep as ``eval_history`` for training-curve figures;
+* :class:`EpisodeRecorder` — ``(timestep, return, outcome)`` of every training episode (Monitor's info);
+* :class:`LossRecorder` — the actor and critic losses of every update that changed the actor (Fig. 6's
+  loss curves in ch06), for SB3 ``SAC``, ``TD3`` and subclasses.
 """
 
 from __future__ import annotations
 
 import copy
 from typing import Any, Callable
+
+import numpy as np
 
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -90,3 +95,61 @@ class BestCheckpointCallback(BaseCallback):
         self._evaluate()
         if self._best_state is not None:
             self.model.policy.load_state_dict(self._best_state)
+
+
+class EpisodeRecorder(BaseCallback):
+    """Collects ``(timestep, return, outcome)`` of every training episode.
+
+    Reads the ``episode`` entry SB3's ``Monitor`` puts in ``info`` at an episode's end, and the env's own
+    ``info["outcome"]`` (``"None"`` for an env that gives none). ``episodes`` is the list of rows.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.episodes: list[tuple[int, float, str]] = []
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            if "episode" in info:
+                self.episodes.append((int(self.num_timesteps), float(info["episode"]["r"]), str(info.get("outcome"))))
+        return True
+
+
+class LossRecorder(BaseCallback):
+    """Records ``train/actor_loss`` (and the critic loss) after every update that updated the actor.
+
+    Works for SB3 ``SAC``, ``TD3`` and subclasses (it reads the logger's pending values). SB3's logger keeps
+    the last value of a key until it is dumped, so after a TD3 update that skipped the actor (the delayed
+    policy update, ``policy_delay``) ``train/actor_loss`` still holds the previous update's value; such
+    updates are not recorded (with one gradient step per env step TD3 updates its actor when
+    ``_n_updates % policy_delay == 0``). Recording the stale copies would make half of TD3's step-to-step
+    changes exactly 0 and its loss look smoother than it is.
+
+    ``history`` is a list of ``(num_timesteps, actor_loss, critic_loss)``.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.history: list[tuple[int, float, float]] = []
+        self._last_n_updates = -1
+
+    def _actor_updated(self, n_updates: int) -> bool:
+        delay = int(getattr(self.model, "policy_delay", 1) or 1)
+        return delay == 1 or n_updates % delay == 0
+
+    def _record(self) -> None:
+        n = getattr(self.model, "_n_updates", 0)
+        vals = self.model.logger.name_to_value
+        if n != self._last_n_updates and "train/actor_loss" in vals:
+            self._last_n_updates = n
+            if self._actor_updated(n):
+                self.history.append((int(self.num_timesteps), float(vals["train/actor_loss"]),
+                                     float(vals.get("train/critic_loss", np.nan))))
+
+    def _on_step(self) -> bool:
+        self._record()
+        return True
+
+    def _on_training_end(self) -> None:
+        # the update after the last step of a learn() call: SB3 starts a new logger at the next call
+        self._record()
