@@ -90,7 +90,11 @@ def test_claim_rules_reject_a_one_sided_reading():
     c = ch02.make_claims("quick", ev, hist, scenes, us)
     row = c[c["claim"].str.contains("straight flight")].iloc[0]
     assert row["holds"] != "yes"
-    assert c[c["claim"].str.contains("maximum Q")].iloc[0]["holds"] == "undetermined"
+    # max Q rising is not evidence (any learner's Q rises towards r/(1-γ) with these rewards): it is marked as
+    # holding by construction, and the measured comparison (inside the spread here) is shown for information only
+    q = c[c["claim"].str.contains("maximum Q")].iloc[0]
+    assert q["holds"] == "yes" and q["evidence"].endswith("[by construction]")
+    assert "not a reproduced claim" in q["evidence"] and "measured, for information: undetermined" in q["evidence"]
 
 
 def test_training_is_reproducible_for_a_seed():

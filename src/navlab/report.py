@@ -2,7 +2,9 @@
 
 For each chapter the page gives the study's full citation, each claim with the paper's value, ours
 with its spread, the verdict and the rule that decided it, the chapter's key figures, and the
-budget, seeds, machine and run time of the results behind it. It is written twice from the same
+budget, seeds, machine and run time of the results behind it. The summary counts the verdicts per chapter
+and, apart, the two kinds of ``undetermined`` (*inside the noise*, *underpowered*) and the ``yes`` that hold
+*by construction*, read from the tag that ends each claim's evidence (:func:`navlab.claims.why_of`). It is written twice from the same
 content: ``report.html`` (self-contained: CSS inline, figures embedded as PNG data, no link outside
 the page) and ``report.md`` (figures copied beside it into ``figures/``).
 
@@ -24,11 +26,19 @@ from typing import Sequence
 
 import pandas as pd
 
-from navlab.claims import HOLDS
+from navlab.claims import BY_CONSTRUCTION, HOLDS, INSIDE_NOISE, UNDERPOWERED, why_of
 from navlab.experiments.base import Experiment, available, run_experiment
 from navlab.fileio import atomic_dir
 from navlab.papers import citation, citation_text
 
+#: the summary's extra columns: the two kinds of undetermined, counted apart, and the yes that hold by construction
+WHY_COLUMNS = (INSIDE_NOISE, UNDERPOWERED, BY_CONSTRUCTION)
+WHY_HEADERS = ("undetermined: inside the noise", "undetermined: underpowered", "yes: by construction")
+WHY_NOTE = ("An <em>undetermined</em> verdict is <em>inside the noise</em> when the noise rule could not separate the "
+            "values although the sample could have (or nothing is known about power), and <em>underpowered</em> when "
+            "the sample is too small to decide: fewer episodes than the paper's own rates need to separate "
+            "(the evidence gives the number), or fewer than 2 seeds. A <em>yes: by construction</em> holds by the "
+            "construction of the setup and is not a reproduced finding; it is counted among the yes.")
 COLOURS = {"yes": "#1a7f37", "partly": "#9a6700", "no": "#cf222e", "undetermined": "#57606a"}
 
 
@@ -47,6 +57,12 @@ class ChapterSection:
 
     def counts(self) -> dict[str, int]:
         return {h: int((self.claims["holds"] == h).sum()) for h in HOLDS}
+
+    def why_counts(self) -> dict[str, int]:
+        """How many ``undetermined`` claims are inside the noise / underpowered, and how many ``yes`` hold by
+        construction (read from each row's evidence tag, :func:`navlab.claims.why_of`)."""
+        whys = [why_of(h, e) for h, e in zip(self.claims["holds"], self.claims["evidence"])]
+        return {w: whys.count(w) for w in WHY_COLUMNS}
 
 
 def _complete(folder: Path, budget: str) -> bool:
@@ -120,7 +136,13 @@ def _run_line(s: ChapterSection) -> str:
 
 
 def _summary_rows(sections: Sequence[ChapterSection]) -> list[list[str]]:
-    return [[s.name, s.title, *[str(s.counts()[h]) for h in HOLDS]] for s in sections]
+    return [[s.name, s.title, *[str(s.counts()[h]) for h in HOLDS], *[str(s.why_counts()[w]) for w in WHY_COLUMNS]]
+            for s in sections]
+
+
+def _why_suffix(holds: str, evidence: str) -> str:
+    why = why_of(holds, evidence)
+    return f" ({why})" if why else ""
 
 
 CSS = """
@@ -154,7 +176,9 @@ def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float)
     if budget == "smoke":
         parts.append("<p><strong>Smoke budget:</strong> tiny training sizes for CI; the verdicts below are not "
                      "evidence about the studies. Build the report at <code>quick</code> or <code>full</code>.</p>")
-    parts.append("<table><tr><th>chapter</th><th>study</th>" + "".join(f"<th>{h}</th>" for h in HOLDS) + "</tr>")
+    parts.append(f"<p>{WHY_NOTE}</p>")
+    parts.append("<table><tr><th>chapter</th><th>study</th>" + "".join(f"<th>{h}</th>" for h in HOLDS + WHY_HEADERS)
+                 + "</tr>")
     for row in _summary_rows(sections):
         parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
     parts.append("</table>")
@@ -168,7 +192,7 @@ def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float)
         for _, c in s.claims.iterrows():
             rule, numbers = _rule_and_numbers(c["evidence"])
             parts.append(f"<tr><td>{e(c['claim'])}</td><td>{e(c['paper'])}</td><td>{e(c['ours'])}</td>"
-                         f"<td>{_badge(c['holds'])}</td><td><div class='rule'>rule: {e(rule)}</div>{e(numbers)}</td></tr>")
+                         f"<td>{_badge(c['holds'])}{e(_why_suffix(c['holds'], c['evidence']))}</td><td><div class='rule'>rule: {e(rule)}</div>{e(numbers)}</td></tr>")
         parts.append("</table>")
         for fig, path in s.figures.items():
             data = base64.b64encode(path.read_bytes()).decode("ascii")
@@ -177,6 +201,10 @@ def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float)
     parts.append(f"<p class='meta'>Report built in {seconds:.1f} s by <code>navlab report --budget {e(budget)}</code> "
                  f"on {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.</p></body></html>")
     return "\n".join(parts) + "\n"
+
+
+def _md_note(text: str) -> str:
+    return text.replace("<em>", "*").replace("</em>", "*")
 
 
 def _md_cell(text: str) -> str:
@@ -192,7 +220,9 @@ def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: fl
              "papers' own values from `data/paper_tables/`.", ""]
     if budget == "smoke":
         lines += ["**Smoke budget:** tiny training sizes for CI; these verdicts are not evidence about the studies.", ""]
-    lines += ["| chapter | study | " + " | ".join(HOLDS) + " |", "|" + " --- |" * (2 + len(HOLDS))]
+    lines += [_md_note(WHY_NOTE), ""]
+    lines += ["| chapter | study | " + " | ".join(HOLDS + WHY_HEADERS) + " |",
+              "|" + " --- |" * (2 + len(HOLDS) + len(WHY_HEADERS))]
     lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in _summary_rows(sections)]
     for s in sections:
         lines += ["", f"## {s.name}: {s.title}", "", f"*{s.citation}*", ""]
@@ -202,7 +232,7 @@ def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: fl
         for _, c in s.claims.iterrows():
             rule, numbers = _rule_and_numbers(c["evidence"])
             lines.append(f"| {_md_cell(c['claim'])} | {_md_cell(c['paper'])} | {_md_cell(c['ours'])} | "
-                         f"**{c['holds']}** | rule: {_md_cell(rule)}; {_md_cell(numbers)} |")
+                         f"**{c['holds']}**{_why_suffix(c['holds'], c['evidence'])} | rule: {_md_cell(rule)}; {_md_cell(numbers)} |")
         for fig in s.figures:
             lines += ["", f"![{s.name}: {fig} (ours)]({figures[(s.name, fig)]})"]
     lines += ["", f"Report built in {seconds:.1f} s by `navlab report --budget {budget}`."]

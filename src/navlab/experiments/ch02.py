@@ -39,7 +39,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from navlab import claims as C
-from navlab.budget import PerBudget, resolve_budget
+from navlab.budget import PerBudget, agent_set_tag, resolve_budget
 from navlab.envs.aero import AeroForestEnv, AeroForestParams, World, load_map
 from navlab.envs.aero.ultrasonic import HCSR04, UltrasonicFilter, measure
 from navlab.experiments.base import Experiment, ExperimentResult
@@ -209,7 +209,7 @@ def sb3_loss_on_batch(model: Any, batch: Any) -> float:
     return value
 
 
-def _history_callback(every: int, keep_at: int, desc: str, progress: bool):
+def _history_callback(every: int, keep_at: int, desc: str, progress: bool, restore: bool = True):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class History(BaseCallback):
@@ -239,7 +239,7 @@ def _history_callback(every: int, keep_at: int, desc: str, progress: bool):
 
         def _on_training_end(self) -> None:
             self.bar.close()
-            if self.kept is not None:
+            if self.kept is not None and restore:  # a chunked run restores them once, at its end
                 self.model.policy.load_state_dict(self.kept)
 
     return History()
@@ -417,8 +417,10 @@ def tracking_trace(reference: str, speed_cm_s: float = -100.0, start_cm: float =
 
 # ----------------------------------------------------------------------------------------------
 # training and agents
-def dqn_name(seed: int) -> str:
-    return agent_name("dqn", f"seed{seed}")
+def dqn_name(seed: int, budget: str | None = "quick") -> str:
+    """``dqn_seed0`` for the quick set (smoke and quick), ``dqn_full_seed0`` for the full set
+    (:func:`navlab.budget.agent_set`): the full agents ship beside the quick ones."""
+    return agent_name("dqn", agent_set_tag(budget), f"seed{seed}")
 
 
 def quality_floor(budget: str) -> dict:
@@ -428,27 +430,134 @@ def quality_floor(budget: str) -> dict:
             "starts_from": VALIDATION_START_OFFSET}
 
 
-def train_agent(budget: str, seed: int, progress: bool = False):
-    """Train one DQN; returns ``(model, extra)`` for the store."""
-    from navlab.seeding import seed_everything
+CHECKPOINT_EVERY: PerBudget[int | None] = PerBudget(smoke=None, quick=None, full=20_000)
+"""Timesteps per checkpointed chunk at full (``None``: one ``learn`` call). A full DQN (200 000 steps on
+180 × 320 frames) runs for about an hour, so it writes its model, replay buffer and history every 20 000 steps
+into :func:`train_run_dir` and resumes from there."""
 
-    seed_everything(seed)
-    env = make_env(budget)
-    env.reset(seed=seed)
-    model = build_model(env, budget, seed)
+
+def train_run_dir(seed: int, budget: str | None = None) -> Path:
+    """``results/ch02/train/<agent name>/`` (git-ignored; ``$NAVLAB_CH02_RUNS`` moves the root)."""
+    import os
+
+    from navlab.paths import REPO_ROOT
+
+    root = os.environ.get("NAVLAB_CH02_RUNS")
+    return (Path(root) if root else REPO_ROOT / "results" / "ch02" / "train") / dqn_name(seed, budget)
+
+
+def _finish(model: Any, budget: str, seed: int, seconds: float, history: Sequence, extra: dict | None = None
+            ) -> tuple[Any, dict]:
     c = DQN_CONFIG
-    cb = _history_callback(c.log_every(budget), c.keep_at(budget), f"DQN seed {seed}", progress)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=c.timesteps(budget), callback=cb)
-    seconds = time.perf_counter() - t0
     floor = quality_floor(budget)
     val = evaluate(model_policy(model), make_env(budget),
                    range(floor["starts_from"], floor["starts_from"] + floor["episodes"]))
-    extra = {"train_seconds": seconds, "timesteps": c.timesteps(budget), "kept_at": c.keep_at(budget),
-             "learning_rate": c.learning_rate(budget), "history": [list(h) for h in cb.history],
-             "validation_mean_distance_m": float(val["distance_m"].mean()),
-             "quality_floor": floor}
-    return model, extra
+    out = {"train_seconds": seconds, "timesteps": c.timesteps(budget), "kept_at": c.keep_at(budget),
+           "learning_rate": c.learning_rate(budget), "history": [list(h) for h in history],
+           "validation_mean_distance_m": float(val["distance_m"].mean()),
+           "quality_floor": floor}
+    out.update(extra or {})
+    return model, out
+
+
+def train_agent(budget: str, seed: int, progress: bool = False, run_dir: str | Path | None = None,
+                chunk: int | None = None):
+    """Train one DQN; returns ``(model, extra)`` for the store.
+
+    The weights kept are those at ``keep_at`` (Table 4's 140 000 at full; training goes on to 200 000 so the
+    loss and Q curves show what comes after). Where :data:`CHECKPOINT_EVERY` sets a chunk (full; or ``chunk``
+    / ``run_dir`` given) the run trains in chunks inside :func:`train_run_dir` and resumes from its last chunk;
+    ε decays over the whole run (:class:`~navlab.agents.sb3.checkpoint.RunProgressSchedule`), so a chunked
+    run is the run one ``learn`` call would make.
+    """
+    budget = resolve_budget(budget)
+    chunk = chunk if chunk is not None else CHECKPOINT_EVERY(budget)
+    if chunk is None and run_dir is None:
+        from navlab.seeding import seed_everything
+
+        seed_everything(seed)
+        env = make_env(budget)
+        env.reset(seed=seed)
+        model = build_model(env, budget, seed)
+        c = DQN_CONFIG
+        cb = _history_callback(c.log_every(budget), c.keep_at(budget), f"DQN seed {seed}", progress)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=c.timesteps(budget), callback=cb)
+        return _finish(model, budget, seed, time.perf_counter() - t0, cb.history)
+    from navlab.agents.sb3.checkpoint import run_lock
+
+    folder = Path(run_dir) if run_dir is not None else train_run_dir(seed, budget)
+    with run_lock(folder, "wait for it, or set $NAVLAB_CH02_RUNS to another folder"):
+        return _train_chunked(budget, seed, progress, folder, int(chunk or DQN_CONFIG.timesteps(budget)))
+
+
+def _train_chunked(budget: str, seed: int, progress: bool, folder: Path, chunk: int) -> tuple[Any, dict]:
+    import json
+
+    import torch
+    from stable_baselines3 import DQN
+
+    from navlab.agents.sb3.checkpoint import RunProgressSchedule, replay_path, save_checkpoint
+    from navlab.fileio import atomic_save, atomic_write_text
+    from navlab.seeding import seed_everything
+
+    c = DQN_CONFIG
+    total, keep_at = int(c.timesteps(budget)), int(c.keep_at(budget))
+    latest, state_file, kept_file = folder / "latest.zip", folder / "state.json", folder / "kept.pt"
+    ident = json.loads(json.dumps({"seed": int(seed), "budget": budget, "env_params": env_params_for(budget).to_dict(),
+                                   "timesteps": total, "keep_at": keep_at,
+                                   "learning_rate": c.learning_rate(budget)}))
+    state = json.loads(state_file.read_text()) if state_file.exists() else None
+    env = make_env(budget)
+    if state is not None and latest.exists():
+        if {k: state.get(k) for k in ident} != ident:
+            raise ValueError(f"run {folder} was made with other settings; move it away to train again")
+        done = int(state["steps_done"])
+        model = DQN.load(latest, env=env, device="cpu")
+        if done < total:
+            model.load_replay_buffer(str(replay_path(latest)))
+        model._last_obs = None  # a new env: learn() resets it
+        seed_everything(seed + 7919 * (done // chunk + 1), env)
+        env.reset(seed=seed + done)
+        state["resumed_at"].append(done)
+    else:
+        seed_everything(seed)
+        env.reset(seed=seed)
+        model = build_model(env, budget, seed)
+        state = {**ident, "steps_done": 0, "history": [], "wall_s": 0.0, "resumed_at": [], "chunk_wall": []}
+    base_schedule = model.exploration_schedule
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=int(state["steps_done"]), desc=f"DQN seed {seed}", leave=False)
+    while state["steps_done"] < total:
+        done = int(state["steps_done"])
+        n = min(chunk, total - done)
+        model.exploration_schedule = RunProgressSchedule(base_schedule, done, n, total)
+        cb = _history_callback(c.log_every(budget), keep_at, f"DQN seed {seed}", False, restore=False)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=n, callback=cb, reset_num_timesteps=(done == 0))
+        state["wall_s"] = round(state["wall_s"] + time.perf_counter() - t0, 1)
+        state["steps_done"] = int(model.num_timesteps)
+        state["history"] += [list(h) for h in cb.history]
+        state["chunk_wall"].append([state["steps_done"], state["wall_s"]])
+        if cb.kept is not None:
+            atomic_save(lambda name: torch.save(cb.kept, name), kept_file, ".pt")
+        last = state["steps_done"] >= total
+        save_checkpoint(model, latest, replay=not last)
+        atomic_write_text(state_file, json.dumps(state) + "\n")
+        if last and replay_path(latest).exists():
+            replay_path(latest).unlink()  # gigabytes, no longer needed once the run is complete
+        if bar is not None:
+            bar.update(n)
+    if bar is not None:
+        bar.close()
+    model.exploration_schedule = base_schedule
+    if kept_file.exists():
+        model.policy.load_state_dict(torch.load(kept_file))
+    return _finish(model, budget, seed, state["wall_s"], state["history"],
+                   {"resumed_at": list(state["resumed_at"]), "checkpoint_every": chunk})
 
 
 def train(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
@@ -460,7 +569,7 @@ def train(budget: str | None = None, seeds: Sequence[int] | None = None, progres
     for seed in seeds:
         model, extra = train_agent(budget, seed, progress)
         cmd = command or f"navlab train ch02 --budget {budget} --seed {seed}{' --ship' if ship else ''}"
-        paths.append(save_pretrained(model, CHAPTER, dqn_name(seed), command=cmd, seed=seed, budget=budget,
+        paths.append(save_pretrained(model, CHAPTER, dqn_name(seed, budget), command=cmd, seed=seed, budget=budget,
                                      env_params=env_params_for(budget).to_dict(), extra=extra, ship=ship,
                                      force=force))
     return paths
@@ -473,7 +582,7 @@ def get_agents(budget: str, seeds: Sequence[int], progress: bool = True) -> dict
     params = env_params_for(budget).to_dict()
     for seed in seeds:
         out[seed] = get_or_train(
-            CHAPTER, dqn_name(seed), env_params=params, train_fn=lambda s=seed: train_agent(budget, s, progress),
+            CHAPTER, dqn_name(seed, budget), env_params=params, train_fn=lambda s=seed: train_agent(budget, s, progress),
             budget=budget, seed=seed, command=f"navlab train ch02 --budget {budget} --seed {seed}",
             env=make_env(budget))
     return out
@@ -552,6 +661,54 @@ def _window_means(hist: pd.DataFrame, col: str, lo: float, hi: float) -> list[fl
     return w.groupby("seed")[col].mean().tolist()
 
 
+def _max_q_reason(budget: str) -> str:
+    p = env_params_for(budget)
+    g = DQN_CONFIG.gamma
+    return (f"every step's reward is the free share of the chosen cell, in [0, 1] ({p.collision_penalty:g} only on the "
+            f"collision that ends an episode), so Q bootstraps from about 0 towards positive values up to "
+            f"r/(1 − γ) = 1/(1 − {g:g}) = {1 / (1 - g):g}: the maximum Q-value rises for any learner, good or bad, "
+            "and says nothing about avoiding trees")
+
+
+def reading_time_bound(distance_cm: float | None = None, pings: int = 5) -> float:
+    """The simulated duration of one filtered reading at ``distance_cm`` (default: Table 1's farthest, 450 cm):
+    ``pings`` × (echo time + trigger + settle) of :class:`~navlab.envs.aero.ultrasonic.HCSR04`'s defaults.
+    The duration has no noise, so this is what every reading at that distance costs."""
+    s = HCSR04()
+    d = max(PAPER_DISTANCES_CM) if distance_cm is None else distance_cm
+    return pings * (s.echo_time_us(d) * 1e-6 + s.trigger_s + s.settle_s)
+
+
+def _scaled_loss(hist: pd.DataFrame, lo: float, hi: float) -> list[float]:
+    """Per seed: the window's mean loss over the square of its mean max Q (NaN where max Q is 0)."""
+    w = hist[(hist["timestep"] > lo) & (hist["timestep"] <= hi)]
+    g = w.groupby("seed")
+    q2 = g["max_q"].mean() ** 2
+    return (g["loss"].mean() / q2.where(q2 > 0)).tolist()
+
+
+def loss_diverges(hist: pd.DataFrame, before: tuple[float, float] = (100_000, 150_000),
+                  after: tuple[float, float] = (150_000, 200_000)) -> C.Decision:
+    """Does the TD loss diverge between the ``before`` and ``after`` windows (Fig. 33), beyond Q's own growth?
+
+    The TD error scales with Q: if every Q-value grows by a factor c, the square error grows by c² and SB3's
+    Huber loss by between c and c². A loss that grows only because Q's scale grows is not a divergence, so the
+    rule asks for two things at once (:func:`navlab.claims.agree`): the raw loss rises beyond the spread over
+    seeds, **and** the loss over (mean max Q)² (the largest a pure Q-scale growth can make the loss grow) rises
+    beyond the spread over seeds. ``yes`` (``no``) only when both rise (both fall). For the Huber loss in its
+    linear range the scaled loss falls under a pure scale growth, so the rule is conservative: it can miss a
+    divergence in which Q explodes with the loss, but it never calls a scale growth a divergence.
+    """
+    raw = C.greater(_window_means(hist, "loss", *after), _window_means(hist, "loss", *before),
+                    names=("loss after", "loss before"), fmt="{:.4g}")
+    scaled = C.greater(_scaled_loss(hist, *after), _scaled_loss(hist, *before),
+                       names=("loss/(max Q)² after", "loss/(max Q)² before"), fmt="{:.3g}")
+    return C.agree({"raw loss rises": raw, "loss / (max Q)² rises": scaled},
+                   rule=f"the mean loss over {after[0]:g}–{after[1]:g} steps above {before[0]:g}–{before[1]:g} "
+                        "beyond the spread over seeds, AND the same for the loss over (mean max Q)², so that a loss "
+                        "growing only with the Q scale is not a divergence")
+
+
 def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.DataFrame,
                 us: pd.DataFrame) -> pd.DataFrame:
     rows = []
@@ -581,10 +738,12 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
         span = t_max - t_min
         early = _window_means(hist, "max_q", t_min - 1, t_min + 0.2 * span)
         late = _window_means(hist, "max_q", t_max - 0.2 * span, t_max)
-        dq = C.greater(late, early, names=("max Q, last fifth", "max Q, first fifth"))
+        measured = C.greater(late, early, names=("max Q, last fifth", "max Q, first fifth"))
         ours = f"max Q first fifth {C.fmt_spread(early)}, last fifth {C.fmt_spread(late)}"
-    rows.append(C.claim("the maximum Q-value rises during training", "Fig. 34: max Q rises over the iterations",
-                        ours, dq))
+        dq = C.by_construction(_max_q_reason(budget),
+                               measured=f"{measured.holds} ({measured.evidence.split('; ', 1)[-1]})")
+    rows.append(C.claim("the maximum Q-value rises during training (holds by construction with these rewards, not a "
+                        "sign of learning)", "Fig. 34: max Q rises over the iterations", ours, dq))
     # the loss diverges past 150 000 iterations (Fig. 33)
     if hist.empty or hist["timestep"].max() < 190_000:
         dl = C.undetermined("rule: mean loss over 150k–200k steps above 100k–150k beyond the spread over "
@@ -592,10 +751,12 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
                             f"run ({budget}) trained {0 if hist.empty else int(hist['timestep'].max())}")
         ours = "not trained that far"
     else:
+        dl = loss_diverges(hist)
         before = _window_means(hist, "loss", 100_000, 150_000)
         after = _window_means(hist, "loss", 150_000, 200_000)
-        dl = C.greater(after, before, names=("loss 150k–200k", "loss 100k–150k"))
-        ours = f"loss 100k–150k {C.fmt_spread(before, '{:.4f}')}, 150k–200k {C.fmt_spread(after, '{:.4f}')}"
+        nb, na = _scaled_loss(hist, 100_000, 150_000), _scaled_loss(hist, 150_000, 200_000)
+        ours = (f"loss 100k–150k {C.fmt_spread(before, '{:.4f}')}, 150k–200k {C.fmt_spread(after, '{:.4f}')}; "
+                f"loss / (max Q)² {C.fmt_spread(nb, '{:.3g}')} → {C.fmt_spread(na, '{:.3g}')}")
     rows.append(C.claim("the loss diverges past 150 000 iterations", "§5.2, Fig. 33", ours, dl))
     # scripted scenes
     for scene, text in (("one_tree", "dodges one tree straight ahead (Fig. 39)"),
@@ -616,7 +777,7 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
         u = us[us["reference"] == ref]
         per = {f"{d} cm": C.below(u[u["dist_real_cm"] == d]["error_pct"].tolist(), 1.5, name=f"error % at {d} cm")
                for d in PAPER_DISTANCES_CM}
-        de = C.combine(per, what="distances")
+        de = C.every(per, what="distances")
         worst = u.groupby("dist_real_cm")["error_pct"].mean()
         rows.append(C.claim(
             f"the filtered HC-SR04 error stays below 1.5 % (previous value = previous {ref})",
@@ -626,14 +787,17 @@ def make_claims(budget: str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.Da
             f"within the 400 cm spec at most {worst[worst.index <= 400].max():.2f} %",
             de))
     ut = us[us["reference"] == "output"]
-    per_t = {f"{d} cm": C.below(ut[ut["dist_real_cm"] == d]["cost_time_s"].tolist(), 0.2,
-                                name=f"cost time at {d} cm (s)") for d in PAPER_DISTANCES_CM}
+    bound = reading_time_bound()
+    measured_max = float(ut["cost_time_s"].max())
     rows.append(C.claim(
-        "a filtered reading costs less than 0.2 s", f"Table 1: {paper['cost_time_s'].min():.4f}–"
-        f"{paper['cost_time_s'].max():.4f} s",
-        f"simulated acquisition {ut['cost_time_s'].min():.4f}–{ut['cost_time_s'].max():.4f} s per reading "
+        "a filtered reading costs less than 0.2 s (true by construction of the simulated sensor)",
+        f"Table 1: {paper['cost_time_s'].min():.4f}–{paper['cost_time_s'].max():.4f} s",
+        f"simulated acquisition {ut['cost_time_s'].min():.4f}–{measured_max:.4f} s per reading "
         f"(5 pings); our filter's compute {ut['cpu_time_s'].mean() * 1e6:.0f} µs",
-        C.combine(per_t, what="distances")))
+        C.by_construction(f"a simulated reading lasts 5 pings × (echo time + trigger + {HCSR04().settle_s * 1e3:g} ms "
+                          f"settle), at most {bound:.4f} s at Table 1's farthest {max(PAPER_DISTANCES_CM)} cm, below "
+                          "0.2 s whatever the filter does", check=bound < 0.2 and measured_max <= bound + 1e-9,
+                          measured=f"{measured_max:.4f} s at most")))
     return C.claims_table(rows)
 
 

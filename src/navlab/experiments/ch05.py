@@ -404,6 +404,37 @@ def training_curve_stats(curve: Sequence[Sequence[float]]) -> dict[str, float]:
             "q_late": float(late[:, 2].mean()), "episodes": n}
 
 
+def _q_windows(curve: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-episode mean Q of the early window (episodes 10-30 %) and the late one (last 20 %), as in
+    :func:`training_curve_stats` (empty arrays under 10 episodes)."""
+    arr = np.asarray(curve, float)
+    n = len(arr)
+    if n < 10:
+        return np.empty(0), np.empty(0)
+    return arr[int(0.1 * n):max(int(0.3 * n), int(0.1 * n) + 1), 2], arr[int(0.8 * n):, 2]
+
+
+def q_rises_within_seeds(curves: Mapping[int, Any]) -> C.Decision:
+    """"Q keeps rising", judged within each seed (paired), then over seeds with :func:`navlab.claims.every`.
+
+    Each seed's curve carries Q per episode (``[timestep, return, q_mean, q_sum]``): its late Q (last 20 % of
+    episodes) must lie above its own early Q (episodes 10-30 %) beyond its own episode-to-episode spread
+    (:func:`navlab.claims.greater` on the per-episode values of the two windows), and every seed must rise: one
+    seed whose Q falls beyond its noise refutes it. Comparing the seeds' early and late means across seeds
+    instead would mix the seeds' different Q scales into the noise; pairing within each seed removes them.
+    (Episodes next to each other are correlated, so the per-episode spread is a rough measure of a seed's noise;
+    the non-overlap of mean ± std ranges keeps the rule conservative.)
+    """
+    per_seed = {}
+    for s, c in curves.items():
+        early, late = _q_windows(c)
+        per_seed[f"seed {s}"] = (C.greater(late, early, names=("Q late", "Q early")) if early.size and late.size
+                                 else C.undetermined("fewer than 10 recorded episodes"))
+    if not per_seed:
+        return C.undetermined("rule: Q late above Q early within each seed; no training curve")
+    return C.every(per_seed, what="seeds (each against its own early Q)")
+
+
 def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarray], curves: Mapping[int, Any],
            clf: pd.DataFrame | None) -> pd.DataFrame:
     """The paper's claims judged on this run (see the module docstring)."""
@@ -412,23 +443,23 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
     rl = rows[rows.approach == "RL"].groupby("seed")[METRICS].mean()
     paper5 = "Table 5: RL 34.6 / 34.2 px vs classic 41.3 / 39.3 px"
     if len(rl):
-        dec = C.combine({ax: C.greater(rl[f"e{ax}_std_px"], cl[f"e{ax}_std_px"], names=("RL", "classic λ=0.75"),
-                                       higher_is_better=False) for ax in "xy"}, what="axes")
+        dec = C.every({ax: C.greater(rl[f"e{ax}_std_px"], cl[f"e{ax}_std_px"], names=("RL", "classic λ=0.75"),
+                                     higher_is_better=False) for ax in "xy"}, what="axes")
         out.append(C.claim("RL's error std is below classic IBVS's (λ = 0.75)", paper5,
                            f"RL x {C.fmt_spread(rl.ex_std_px)}, y {C.fmt_spread(rl.ey_std_px)}; classic x "
                            f"{C.fmt_spread(cl.ex_std_px)}, y {C.fmt_spread(cl.ey_std_px)} px", dec))
         g = best_gain(sweep)
         best = sweep[sweep.gain == g].iloc[0]
-        dec = C.combine({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
-                                       higher_is_better=False) for ax in "xy"}, what="axes")
+        dec = C.every({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
+                                     higher_is_better=False) for ax in "xy"}, what="axes")
         out.append(C.claim(f"RL's error std is below the best-tuned classic IBVS on our simulator (λ = {g:g}, "
                            f"PO ≤ {MAX_TUNED_PO:g} %)", "not in the paper (λ = 0.75 was tuned for Gazebo)",
                            f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px, PO {best.po_ex_pct:.1f} / "
                            f"{best.po_ey_pct:.1f} %, roughness {best.smoothness_mps_per_step:.4f} m/s per step", dec))
-        dec = C.combine({ax: C.below(rl[f"e{ax}_mean_px"].abs(), 1.0, name=f"|mean e_{ax}| px") for ax in "xy"}, what="axes")
+        dec = C.every({ax: C.below(rl[f"e{ax}_mean_px"].abs(), 1.0, name=f"|mean e_{ax}| px") for ax in "xy"}, what="axes")
         out.append(C.claim("RL's mean error is under 1 px", "Table 5: -0.4 / -0.9 px",
                            f"x {C.fmt_spread(rl.ex_mean_px)}, y {C.fmt_spread(rl.ey_mean_px)} px", dec))
-        dec = C.combine({ax: C.below(rl[f"e{ax}_ss_px"], 0.5, name=f"e_{ax}(ss) px") for ax in "xy"}, what="axes")
+        dec = C.every({ax: C.below(rl[f"e{ax}_ss_px"], 0.5, name=f"e_{ax}(ss) px") for ax in "xy"}, what="axes")
         out.append(C.claim("RL's steady-state error is under 0.5 px", "Table 5: 0.22 / 0.12 px",
                            f"x {C.fmt_spread(rl.ex_ss_px)}, y {C.fmt_spread(rl.ey_ss_px)} px; classic "
                            f"{cl.ex_ss_px.mean():.2f} / {cl.ey_ss_px.mean():.2f} px", dec))
@@ -446,9 +477,8 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
     good = {s: v for s, v in stats.items() if np.isfinite(v["late_return"])}
     if good:
         late = [v["late_return"] for v in good.values()]
-        dec = C.combine({"return ≈ 0": C.below(np.abs(late), 10.0, name="|late return|"),
-                         "Q rises": C.greater([v["q_late"] for v in good.values()], [v["q_early"] for v in good.values()],
-                                              names=("Q late", "Q early"))}, what="parts")
+        dec = C.every({"return ≈ 0": C.below(np.abs(late), 10.0, name="|late return|"),
+                       "Q rises": q_rises_within_seeds({s: curves[s] for s in good})}, what="parts")
         out.append(C.claim("Training: the return settles near 0 while Q keeps rising (Fig. 10)",
                            "Fig. 10: return ≈ 0 from episode 200; Q rises until episode 1250",
                            f"late return {C.fmt_spread(late)}; Q early {C.fmt_spread([v['q_early'] for v in good.values()])}"
@@ -466,7 +496,7 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
         out.append(C.claim("Noiseless, static target: classic IBVS converges exponentially to 0, RL keeps a bias",
                            "not claimed by the paper (a finding of this simulator)",
                            f"final |e|: classic {final_c:.2g} px, RL {C.fmt_spread(rl_final) if rl_final else 'n/a'}",
-                           C.combine(parts, what="parts")))
+                           C.every(parts, what="parts")))
     if clf is not None and len(clf):
         out += _classifier_claims(clf)
     return C.claims_table(out)
@@ -487,15 +517,15 @@ def _classifier_claims(clf: pd.DataFrame) -> list[dict]:
         if not cn or not lin:
             continue
         best_lin = pd.concat([_f1(clf, split, m) for m in lin], axis=1).max(axis=1)
-        dec = C.combine({c: C.greater(_f1(clf, split, c), best_lin, names=(c, "best linear"), fmt="{:.4f}") for c in cn},
-                        what="CNNs")
+        dec = C.every({c: C.greater(_f1(clf, split, c), best_lin, names=(c, "best linear"), fmt="{:.4f}") for c in cn},
+                      what="CNNs")
         out.append(C.claim(f"Every CNN beats L2R-LR and L-SVM on test F1 ({split} split)",
                            "Table 4: CNNs 0.976-0.989, L2R-LR 0.961, L-SVM 0.965",
                            ", ".join(f"{c} {_f1(clf, split, c).mean():.3f}" for c in cn + lin), dec))
     pairs = [(a, b) for a, b in (("CNN3", "CNN1"), ("CNN8", "CNN7")) if {a, b} <= set(cnns)]
     if pairs:
-        dec = C.combine({f"{a} vs {b}": C.greater(_f1(clf, "paper", a), _f1(clf, "paper", b), names=(a, b), fmt="{:.4f}")
-                         for a, b in pairs}, what="pairs")
+        dec = C.every({f"{a} vs {b}": C.greater(_f1(clf, "paper", a), _f1(clf, "paper", b), names=(a, b), fmt="{:.4f}")
+                       for a, b in pairs}, what="pairs")
         out.append(C.claim("5 × 5 filters beat 3 × 3 (CNN3 > CNN1, CNN8 > CNN7)", "Table 4: 0.989 vs 0.985, 0.988 vs 0.986",
                            ", ".join(f"{a} {_f1(clf, 'paper', a).mean():.3f} vs {b} {_f1(clf, 'paper', b).mean():.3f}"
                                      for a, b in pairs), dec))

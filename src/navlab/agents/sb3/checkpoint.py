@@ -14,7 +14,7 @@ from typing import Any, Iterator
 
 from navlab.fileio import atomic_save
 
-__all__ = ["run_lock", "save_checkpoint", "replay_path"]
+__all__ = ["run_lock", "save_checkpoint", "replay_path", "RunProgressSchedule"]
 
 
 @contextlib.contextmanager
@@ -52,3 +52,23 @@ def save_checkpoint(model: Any, path: str | Path, replay: bool = False) -> Path:
     if replay:
         atomic_save(model.save_replay_buffer, replay_path(path), ".pkl")
     return path
+
+
+class RunProgressSchedule:
+    """An SB3 schedule (a function of *progress remaining*) read over a whole run trained in chunks.
+
+    SB3 computes progress remaining per ``learn()`` call, so a schedule such as DQN's ε decay would restart with
+    every chunk. Wrapping it as ``RunProgressSchedule(schedule, start, length, total)`` for a call that trains
+    timesteps ``start .. start + length`` of a run of ``total`` makes it see the run's progress instead:
+    ``schedule(1 - (start + (1 - p) · length) / total)`` for the call's own progress remaining ``p``.
+    """
+
+    def __init__(self, schedule: Any, start: int, length: int, total: int):
+        if length < 1 or total < 1 or not 0 <= start <= total:
+            raise ValueError(f"RunProgressSchedule: need 0 <= start <= total, length >= 1; got {start}, {length}, {total}")
+        self.schedule = schedule.schedule if isinstance(schedule, RunProgressSchedule) else schedule
+        self.start, self.length, self.total = int(start), int(length), int(total)
+
+    def __call__(self, progress_remaining: float) -> float:
+        done = self.start + (1.0 - progress_remaining) * self.length
+        return self.schedule(1.0 - done / self.total)
