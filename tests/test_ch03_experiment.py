@@ -174,7 +174,8 @@ def test_claims_follow_the_numbers_and_the_noise_rule():
     ours.loc[(ours.start == "[0, 0]") & (ours.algorithm == "A2C"), "avg_sinr_db"] = 40
     ours.loc[(ours.start == "[70, 0]") & (ours.algorithm == "A2C"), "flight_distance_m"] = 700
     v = ch03.claims(ours)["holds"].tolist()
-    assert v[:2] == ["partly", "partly"]
+    # each claim holds for every start (claims.every): one start refuted is a "no" (combine said "partly")
+    assert v[:2] == ["no", "no"]
     ours["avg_sinr_db"] = np.where(ours.algorithm == "A2C", 0, 50)
     assert ch03.claims(ours)["holds"].iloc[0] == "no"
     # a 1 dB edge inside a 3 dB spread over seeds is not a yes

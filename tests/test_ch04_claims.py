@@ -9,7 +9,7 @@ from navlab.experiments import ch04
 HIGH = "CA1: high γ_OA against low γ_TC (C_3_1, C_3_2) fails more often than γ_OA = 0.1 (C_1_*) (§3.1)"
 EASIER = ("CA2 is easier than CA1: dynamic obstacles are avoided more effectively than static ones "
           "(success over the whole grid, §3.2)")
-CA2_98 = "CA2: the grid agents reach the target in more than 98 % of episodes (§3.2: 'most'; Table 3: all nine ≥ 98 %)"
+CA2_98 = ch04.CA2_MOST_98
 TRADE = "CA1: higher velocities go with smaller minimum distances across the agents (§3.1, Fig. 8b)"
 CA3_COL = "CA3: the primary failure mode is collision, not time-outs or workspace exits (§3.3)"
 
@@ -53,8 +53,8 @@ def test_findings_follow_the_numbers():
     assert c[HIGH] == "no"
 
 
-def test_all_nine_claim_waits_for_every_grid_agent():
-    """One CA2 agent at 100 % is not "the grid agents reach the target in > 98 %" (a partial sweep said yes)."""
+def test_ca2_claim_waits_for_every_grid_agent():
+    """One CA2 agent at 100 % is not "most grid agents reach the target in > 98 %" (a partial sweep said yes)."""
     one = ch04.claims({"CA2": _episodes({"C_1_1": 1.0})}).set_index("claim")
     assert one.loc[CA2_98, "holds"] == "undetermined"
     assert "8/9 agents without episodes" in one.loc[CA2_98, "evidence"] and "(1 of 9 agents)" in one.loc[CA2_98, "ours"]

@@ -77,14 +77,30 @@ def test_parallel_evaluation_equals_sequential_and_repeats():
 
 
 def test_shipped_evaluation_cache_equals_a_fresh_evaluation():
-    """The cache `navlab train` wrote beside the shipped agents holds what evaluate() computes now."""
-    cached = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=["C_1_1", "C_3_2"], cache="read")
-    fresh = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=["C_1_1", "C_3_2"], cache="off")
+    """The cache `navlab train` wrote beside the shipped agents holds what evaluate() computes now, on any CPU:
+    the outcomes exactly, the rest within ch04.CACHE_TOLERANCE (measured across float paths; its docstring)."""
+    agents = ["C_1_1", "C_3_2", "C_2_2"]
+    cached = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=agents, cache="read")
+    fresh = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=agents, cache="off")
     assert list(cached["outcome"]) == list(fresh["outcome"])
-    num = ["steps", "mean_velocity", "min_distance", "min_ttc", "pet", "return"]
-    np.testing.assert_allclose(cached[num].to_numpy(float), fresh[num].to_numpy(float), rtol=1e-6, equal_nan=True)
+    diff = ch04.cache_differences(cached, fresh)
+    assert ch04.within_cache_tolerance(diff) == [], diff
     data = json.loads(ch04.cache_path("shipped", 3).read_text())
     assert any(k.startswith("CA1_C_1_1_s0|") for k in data)
+
+
+def test_cache_tolerance_rejects_a_wrong_evaluation():
+    """The bound is a check: a cache from another agent, or one episode's outcome changed, fails it."""
+    a = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=["C_1_1"], cache="read", with_disturbance=False)
+    b = ch04.evaluate_grid("CA1", [0], "smoke", progress=False, agents=["C_3_3"], cache="read", with_disturbance=False)
+    assert ch04.within_cache_tolerance(ch04.cache_differences(a, a)) == []
+    assert ch04.within_cache_tolerance(ch04.cache_differences(a, b))  # another agent's episodes
+    moved = a.copy()
+    moved["min_distance"] *= 1.05  # 5 % further from every obstacle: five times the bound
+    assert any("min_distance" in v for v in ch04.within_cache_tolerance(ch04.cache_differences(a, moved)))
+    flipped = a.copy()
+    flipped.loc[0, "outcome"] = "collision" if a.loc[0, "outcome"] != "collision" else "target_reached"
+    assert "1 outcome(s) differ" in ch04.within_cache_tolerance(ch04.cache_differences(a, flipped))
 
 
 @pytest.fixture(scope="module")

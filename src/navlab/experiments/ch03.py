@@ -313,13 +313,36 @@ def compare_with_paper(ours: pd.DataFrame, budget: str, seeds: Sequence[int]) ->
                         budget=budget, seeds=list(seeds), paper_label="thesis Tables 5.4–5.6")
 
 
+def goal_decision(reached: dict[tuple[str, str], pd.Series]) -> tuple[C.Decision, int, int]:
+    """"Both reach the goal from every start", a universal claim over the greedy flights.
+
+    ``reached[(start, algorithm)]``: one bool per seed (a flight each). Each (start, algorithm) is a case of
+    :func:`navlab.claims.every`: ``yes`` when all its flights reach the goal, ``no`` when any does not; so
+    one failed flight refutes the claim (the thesis flies each start once and every flight arrives).
+    Returns the decision, the flights that reach the goal and all flights.
+    """
+    cases = {}
+    for (s, a), v in reached.items():
+        k, n = int(np.asarray(v, dtype=bool).sum()), int(len(v))
+        cases[f"{s} {a}"] = (C.Decision("yes" if k == n else "no",
+                                        f"rule: every greedy flight reaches the goal; {k}/{n} flights do")
+                             if n else C.undetermined("rule: every greedy flight reaches the goal; no flights"))
+    n_ok = sum(int(np.asarray(v, dtype=bool).sum()) for v in reached.values())
+    n_all = sum(len(v) for v in reached.values())
+    return C.every(cases, what="start and algorithm pairs"), n_ok, n_all
+
+
 def claims(ours: pd.DataFrame, similar_distance: float = 0.05, same_best_db: float = 0.5) -> pd.DataFrame:
     """The thesis's claims (Section 5.4) judged on our per-seed metrics (schema of :mod:`navlab.claims`).
 
     Each per-start comparison is decided over seeds (:func:`navlab.claims.greater` /
     :func:`~navlab.claims.similar`), then joined over the three starts with
-    :func:`~navlab.claims.combine`. "Similar distance" means within ``similar_distance`` (5 %; the
-    thesis's own largest gap is 3.7 %); "the same best SINR" within ``same_best_db`` dB.
+    :func:`~navlab.claims.every`: the thesis states each claim for every start (Section 5.4 compares
+    the two algorithms start by start), so one start where it is refuted refutes it ("no"), and a
+    start left undetermined leaves it undetermined. "Similar distance" means within
+    ``similar_distance`` (5 %; the thesis's own largest gap is 3.7 %); "the same best SINR" within
+    ``same_best_db`` dB. "Both reach the goal from every start" is universal too: every greedy flight
+    (start, algorithm, seed) must reach the goal, and one flight that does not makes it "no".
     """
     paper = paper_results().set_index(["start", "algorithm"])
     starts = [s for s in START_LABELS if {"A2C", "DQN"} <= set(ours.loc[ours.start == s, "algorithm"])]
@@ -336,19 +359,18 @@ def claims(ours: pd.DataFrame, similar_distance: float = 0.05, same_best_db: flo
                          f"DQN {C.fmt_spread(per_seed(s, 'DQN', metric))} {unit}" for s in starts)
 
     names = ("A2C", "DQN")
-    sinr = C.combine({s: C.greater(per_seed(s, "A2C", "avg_sinr_db"), per_seed(s, "DQN", "avg_sinr_db"), names=names)
-                      for s in starts}, what="starts")
-    dist = C.combine({s: C.similar(per_seed(s, "A2C", "flight_distance_m"), per_seed(s, "DQN", "flight_distance_m"),
-                                   similar_distance, relative=True, names=names) for s in starts}, what="starts")
-    best = C.combine({s: C.similar(per_seed(s, "A2C", "best_sinr_db"), per_seed(s, "DQN", "best_sinr_db"),
-                                   same_best_db, names=names) for s in starts}, what="starts")
-    reached = {(s, a): per_seed(s, a, "reached_goal") for s in starts for a in ALGORITHMS}
-    n_ok = sum(int(v.sum()) for v in reached.values())
-    n_all = sum(len(v) for v in reached.values())
-    goal_holds = "yes" if n_ok == n_all else ("no" if n_ok == 0 else "partly")
-    goal = C.Decision(goal_holds, "rule: every greedy flight (each start, algorithm and seed) reaches the goal; "
-                      f"{n_ok}/{n_all} flights do: " + "; ".join(
-                          f"{s} {a} {int(v.sum())}/{len(v)}" for (s, a), v in reached.items()))
+    if not starts:
+        nothing = C.undetermined("rule: universal claim over the starts; no start flown by both algorithms")
+        sinr = dist = best = goal = nothing
+        n_ok = n_all = 0
+    else:
+        sinr = C.every({s: C.greater(per_seed(s, "A2C", "avg_sinr_db"), per_seed(s, "DQN", "avg_sinr_db"),
+                                     names=names) for s in starts}, what="starts")
+        dist = C.every({s: C.similar(per_seed(s, "A2C", "flight_distance_m"), per_seed(s, "DQN", "flight_distance_m"),
+                                     similar_distance, relative=True, names=names) for s in starts}, what="starts")
+        best = C.every({s: C.similar(per_seed(s, "A2C", "best_sinr_db"), per_seed(s, "DQN", "best_sinr_db"),
+                                     same_best_db, names=names) for s in starts}, what="starts")
+        goal, n_ok, n_all = goal_decision({(s, a): per_seed(s, a, "reached_goal") for s in starts for a in ALGORITHMS})
     rows = [
         C.claim("A2C keeps a higher average SINR than DQN from every start", paper_pair("avg_sinr_db", "dB"),
                 ours_pair("avg_sinr_db", "dB"), sinr),

@@ -25,7 +25,7 @@ import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -658,6 +658,48 @@ EVAL_VERSION = 1
 EPISODE_COLUMNS = ("variation", "outcome", "steps", "mean_velocity", "min_distance", "min_ttc", "pet", "return")
 
 
+#: How far a fresh evaluation may differ from a cached one, per episode, on the smoke variations the tests fly:
+#: outcomes exactly; ``steps`` and the continuous columns within these *relative* bounds (of the cached value).
+#: Why a bound at all: the cache was written on the CPU that trained the agents, and another CPU's MKL kernels
+#: round the policy's float32 matrix products differently (``MKL_CBWR=COMPATIBLE``, MKL's CPU-independent path,
+#: reproduces the effect on this machine; NumPy's SIMD, OpenBLAS's core type, ATen's CPU capability and the
+#: thread count do not move a digit); near an obstacle the dynamics amplify the difference along the episode.
+#: Measured with ``benchmarks/float_paths_ch04.py`` (this AMD EPYC, 7 float paths) on CA1 seed 0: at smoke
+#: (33 episodes per path) no outcome flip, largest differences steps 13 (11 %), mean velocity 1.3 %, min distance
+#: 0.064 %, return 0.48 %; the bounds are about 3-4x those (steps 35 %: an exit or time-out a few steps later).
+#: At quick (1 000 episodes: 5 agents x 200) 4 episodes end differently than in the cache (failure kinds only:
+#: every agent's success rate is equal) and single episodes move far (min distance up to 2.2x): a per-episode
+#: bound cannot hold there, so the student-facing statement is per agent (docs/ch04.md, "the evaluation cache
+#: across CPUs").
+CACHE_TOLERANCE: dict[str, float] = {"steps": 0.35, "mean_velocity": 0.05, "min_distance": 0.01, "min_ttc": 0.05,
+                                     "pet": 0.05, "return": 0.02}
+
+
+def cache_differences(cached: pd.DataFrame, fresh: pd.DataFrame) -> dict[str, Any]:
+    """How a fresh evaluation differs from a cached one (rows in the same order): ``outcome_flips`` (count),
+    and per column of :data:`CACHE_TOLERANCE` the largest relative difference (NaN where both are NaN; a value
+    present in one and missing in the other counts as ``inf``). :func:`within_cache_tolerance` judges it."""
+    if len(cached) != len(fresh):
+        raise ValueError(f"cached and fresh evaluations differ in length: {len(cached)} vs {len(fresh)}")
+    out: dict[str, Any] = {"outcome_flips": int((cached["outcome"].to_numpy() != fresh["outcome"].to_numpy()).sum()),
+                           "episodes": len(cached)}
+    for c in CACHE_TOLERANCE:
+        a, b = cached[c].to_numpy(float), fresh[c].to_numpy(float)
+        both = np.isnan(a) & np.isnan(b)
+        one = np.isnan(a) ^ np.isnan(b)
+        rel = np.abs(a - b) / np.maximum(np.abs(a), 1e-9)
+        rel = np.where(both, 0.0, np.where(one, np.inf, rel))
+        out[c] = float(rel.max()) if len(rel) else 0.0
+    return out
+
+
+def within_cache_tolerance(diff: Mapping[str, Any]) -> list[str]:
+    """The violations of :data:`CACHE_TOLERANCE` in a :func:`cache_differences` result (empty: agrees)."""
+    bad = [f"{diff['outcome_flips']} outcome(s) differ"] if diff["outcome_flips"] else []
+    bad += [f"{c} differs by {diff[c]:.3g} (relative) > {tol}" for c, tol in CACHE_TOLERANCE.items() if diff[c] > tol]
+    return bad
+
+
 def cache_path(source: str, n_episodes: int) -> Path:
     """Where the evaluations of ``n_episodes`` episodes are cached: ``data/pretrained/ch04/evaluation_<n>episodes.json``
     (shipped agents; written by ``navlab train ch04 --ship`` and ``navlab run ch04``) or
@@ -974,6 +1016,7 @@ def sensitivity_table(episodes_sb3: pd.DataFrame, episodes_tuned: pd.DataFrame) 
         if not len(a) or not len(b):
             continue
         ka, kb = int((a["outcome"] == "target_reached").sum()), int((b["outcome"] == "target_reached").sum())
+        # no paper rates: both arms are our own PPO settings (the paper names none), so power is not assessed
         d = C.rate_greater(ka, len(a), kb, len(b), names=("SB3 defaults", "tuned"))
         rows.append({"name": name, "success, SB3 defaults (ours)": C.fmt_rate(ka, len(a)),
                      "success, tuned n_steps 1024 / batch 128 / 5 epochs (ours)": C.fmt_rate(kb, len(b)),
@@ -1142,6 +1185,11 @@ def evaluate_side_by_side(names: Sequence[str], scenario: str = "CA1", n_episode
 
 
 # ------------------------------------------------------------------ the paper's findings
+#: §3.2's claim on CA2, worded as the paper words it ("most"), and what Table 3 shows
+CA2_MOST_98 = ("CA2: most grid agents reach the target in more than 98 % of episodes (§3.2: 'most achieving "
+               "target-reaching rates above 98%'; Table 3: all nine ≥ 98 %)")
+
+
 def _counts(ep: pd.DataFrame, names: Sequence[str], outcomes: Sequence[str] = ("target_reached",)) -> tuple[int, int]:
     """(episodes of agents ``names`` whose outcome is one of ``outcomes``, all their episodes)."""
     g = ep[ep["name"].isin(list(names))]
@@ -1163,17 +1211,26 @@ def _paper_counts(scenario: str, names: Sequence[str], outcomes: Sequence[str] =
     return int(k), n * len(names)
 
 
+def _paper_rate(scenario: str, names: Sequence[str], outcomes: Sequence[str] = ("target_reached",)) -> float:
+    """The paper's rate of ``outcomes`` over agents ``names`` (a fraction, from its table; :func:`_paper_counts`)."""
+    k, n = _paper_counts(scenario, names, outcomes)
+    return k / n
+
+
 def _rate_claim(ep: pd.DataFrame, names_a: Sequence[str], names_b: Sequence[str], outcomes_a: Sequence[str],
-                outcomes_b: Sequence[str] | None = None, labels: Sequence[str] = ("A", "B")) -> C.Decision:
+                outcomes_b: Sequence[str] | None = None, labels: Sequence[str] = ("A", "B"),
+                paper: tuple[float, float] | None = None) -> C.Decision:
     """``A``'s rate of ``outcomes_a`` above ``B``'s rate of ``outcomes_b`` (default the same outcomes).
 
     One seed: :func:`navlab.claims.rate_greater` on the pooled episodes (Wilson 95 % intervals). Two
     or more seeds: that rule AND :func:`navlab.claims.greater` on the per-seed rates must agree (a
-    difference inside the spread over seeds is not a yes)."""
+    difference inside the spread over seeds is not a yes). ``paper``: the paper's own two rates (fractions,
+    :func:`_paper_rate`), so that overlapping intervals say *underpowered* (fewer episodes than
+    :func:`navlab.claims.required_n` at the paper's rates) or *inside the noise* (enough of them)."""
     outcomes_b = outcomes_a if outcomes_b is None else outcomes_b
     ka, na = _counts(ep, names_a, outcomes_a)
     kb, nb = _counts(ep, names_b, outcomes_b)
-    pooled = C.rate_greater(ka, na, kb, nb, names=labels)
+    pooled = C.rate_greater(ka, na, kb, nb, names=labels, paper=paper)
     if ep["seed"].nunique() < 2:
         return pooled
     per = C.greater(_per_seed_rates(ep, names_a, outcomes_a), _per_seed_rates(ep, names_b, outcomes_b), names=labels)
@@ -1219,8 +1276,12 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
     Each claim is worded as the paper states it (§3.1-3.3, Tables 2-4, Figs. 8, 10, 13); the paper's
     column gives the same quantity computed from its tables. Rates are compared with Wilson 95 %
     intervals, and with several seeds the per-seed rates must also differ beyond their spread
-    (:func:`_rate_claim`), so 5 % against 9 % over 200 episodes is not a "yes". Trends over γ_OA
-    compare the rows of the grid, each (agent, seed) being a replicate (:func:`navlab.claims.greater`).
+    (:func:`_rate_claim`), so 5 % against 9 % over 200 episodes is not a "yes"; each rate comparison gets the
+    paper's own two rates (:func:`_paper_rate`), so an undetermined one says *underpowered* or *inside the
+    noise* (:func:`navlab.claims.required_n`). Trends over γ_OA compare the rows of the grid, each (agent,
+    seed) being a replicate (:func:`navlab.claims.greater`), and a monotone trend must hold at every step
+    (:func:`navlab.claims.every`). "Most CA2 agents above 98 %" is §3.2's own "most", a claim on most cases
+    (:func:`navlab.claims.combine`).
 
     Args:
         episodes: scenario -> per-episode frame (columns of :func:`evaluate` plus ``name`` and
@@ -1245,17 +1306,19 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
             "CA1: high γ_OA against low γ_TC (C_3_1, C_3_2) fails more often than γ_OA = 0.1 (C_1_*) (§3.1)",
             f"failure {100 * pkh / pnh:.1f} % vs {100 * pkl / pnl:.1f} % (Table 2)",
             f"failure {C.fmt_rate(kh, nh)} vs {C.fmt_rate(kl, nl)}",
-            _rate_claim(ep, high, low, fail, labels=("C_3_1/C_3_2 failure", "C_1_* failure"))))
+            _rate_claim(ep, high, low, fail, labels=("C_3_1/C_3_2 failure", "C_1_* failure"),
+                        paper=(pkh / pnh, pkl / pnl))))
         k_te, n_f = _counts(ep, high, ("step_limit", "exited_workspace"))
         k_col, _ = _counts(ep, high, ("collision",))
-        p_te, _ = _paper_counts("CA1", high, ("step_limit", "exited_workspace"))
+        p_te, p_n = _paper_counts("CA1", high, ("step_limit", "exited_workspace"))
         p_col, _ = _paper_counts("CA1", high, ("collision",))
         rows.append(C.claim(
             "CA1: those failures are time-outs and workspace exits, not collisions (§3.1)",
             f"time-out + exit {p_te} episodes, collision {p_col} (of 400, Table 2)",
             f"time-out + exit {k_te}, collision {k_col} (of {n_f})",
             _rate_claim(ep, high, high, ("step_limit", "exited_workspace"), ("collision",),
-                        labels=("time-out + exit", "collision")) if k_te + k_col else
+                        labels=("time-out + exit", "collision"),
+                        paper=(p_te / p_n, p_col / p_n)) if k_te + k_col else
             C.undetermined("rule: shares among failures; no failure to classify")))
         k_ex, n_ex = _counts(ep, ["C_3_2"], ("exited_workspace",))
         pk_ex, pn_ex = _paper_counts("CA1", ["C_3_2"], ("exited_workspace",))
@@ -1277,7 +1340,8 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
             rows.append(C.claim(
                 f"CA1: a larger γ_OA {label} (successful episodes; §3.1, Fig. 8a)",
                 "trend of Fig. 8a (box plots; no numbers given)", ours or "no successful episode",
-                C.combine(pairs, what="steps of γ_OA") if pairs else
+                # a monotone trend needs every step of γ_OA: one step the wrong way refutes it
+                C.every(pairs, what="steps of γ_OA") if pairs else
                 C.undetermined("rule: per-(agent, seed) means; fewer than two rows with successful episodes")))
         rho = speed_clearance_correlation(ep)
         rows.append(C.claim(
@@ -1294,28 +1358,32 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
         k2, n2 = _counts(episodes["CA2"], both)
         p1, pn1 = _paper_counts("CA1", grid)
         p2, pn2 = _paper_counts("CA2", grid)
+        # the paper's rates over the same agents as ours, for the power of the comparison
+        paper_same = (_paper_rate("CA2", both), _paper_rate("CA1", both)) if both else None
         which = "" if len(both) == len(grid) else f" (only {', '.join(both) or 'no agent'} trained in both)"
         rows.append(C.claim("CA2 is easier than CA1: dynamic obstacles are avoided more effectively than static "
                             "ones (success over the whole grid, §3.2)",
                             f"CA2 {100 * p2 / pn2:.1f} %, CA1 {100 * p1 / pn1:.1f} % (Tables 2-3)",
                             f"CA2 {C.fmt_rate(k2, n2)}, CA1 {C.fmt_rate(k1, n1)}{which}",
-                            C.rate_greater(k2, n2, k1, n1, names=("CA2", "CA1"))))
+                            C.rate_greater(k2, n2, k1, n1, names=("CA2", "CA1"), paper=paper_same)))
     if "CA2" in episodes:
         from navlab.papers import table
 
         ep2 = episodes["CA2"]
         per = {n: _counts(ep2, [n]) for n in grid}
         paper2 = table(STUDY, "table3").set_index("name")
-        # a claim about all nine agents: any agent without episodes leaves it undetermined (combine()
+        # §3.2 claims "most" agents above 98 % ("Across all parameterizations, the agents demonstrate high
+        # reliability, with most achieving target-reaching rates above 98% without disturbances"), not all
+        # nine (although Table 3 has all nine at >= 98.5 %): a claim on most cases, so combine(), not every().
+        # It is a claim about the nine agents: any agent without episodes leaves it undetermined (combine()
         # alone would call one evaluated agent at 100 % a "yes", or 1 yes + 8 missing a "partly")
         missing = [n for n, (_, n_) in per.items() if not n_]
         agents98 = C.combine({n: C.rate_at_least(k, n_, 0.98, name=n) for n, (k, n_) in per.items()}, what="agents")
         if missing:
-            agents98 = C.undetermined(f"rule: every grid agent at least 98 % with its Wilson 95 % interval; "
+            agents98 = C.undetermined(f"rule: most of the nine grid agents at least 98 % with its Wilson 95 % interval; "
                                       f"{len(missing)}/{len(grid)} agents without episodes ({', '.join(missing)}); "
                                       f"{agents98.evidence}")
-        rows.append(C.claim("CA2: the grid agents reach the target in more than 98 % of episodes (§3.2: 'most'; "
-                            "Table 3: all nine ≥ 98 %)",
+        rows.append(C.claim(CA2_MOST_98,
                             f"lowest {paper2.loc[grid, 'target_reached'].min():.1f} % (Table 3)",
                             (f"lowest {min(100 * k / n for k, n in per.values() if n):.1f} %"
                              f"{f' ({len(grid) - len(missing)} of {len(grid)} agents)' if missing else ''}"
@@ -1325,25 +1393,27 @@ def claims(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
         ep3 = episodes["CA3"]
         k_col, n3 = _counts(ep3, grid, ("collision",))
         k_te, _ = _counts(ep3, grid, ("step_limit", "exited_workspace"))
-        p_col, _ = _paper_counts("CA3", grid, ("collision",))
+        p_col, p_n = _paper_counts("CA3", grid, ("collision",))
         p_te, _ = _paper_counts("CA3", grid, ("step_limit", "exited_workspace"))
         rows.append(C.claim("CA3: the primary failure mode is collision, not time-outs or workspace exits (§3.3)",
                             f"collision {p_col}, time-out + exit {p_te} episodes (of 1800, Table 4)",
                             f"collision {k_col}, time-out + exit {k_te} (of {n3})",
                             _rate_claim(ep3, grid, grid, ("collision",), ("step_limit", "exited_workspace"),
-                                        labels=("collision", "time-out + exit")) if k_col + k_te else
+                                        labels=("collision", "time-out + exit"),
+                                        paper=(p_col / p_n, p_te / p_n))
+                            if k_col + k_te else
                             C.undetermined("rule: shares among failures; no failure to classify")))
     for s, d in DISTURBED_AGENT.items():
         if s in episodes:
             k1, n1 = _counts(episodes[s], [f"{d}_D1"])
             k2, n2 = _counts(episodes[s], [f"{d}_D2"])
-            p1, _ = _paper_counts(s, [f"{d}_D1"])
-            p2, _ = _paper_counts(s, [f"{d}_D2"])
+            p1, pn1 = _paper_counts(s, [f"{d}_D1"])
+            p2, pn2 = _paper_counts(s, [f"{d}_D2"])
             note = {"CA1": "; the paper: 'the gains in success rate are rather small'", "CA2": "", "CA3": ""}[s]
             rows.append(C.claim(f"{s}: D2 retraining raises success under disturbance above D1 ({d})",
                                 f"D1 {p1 / 2:.1f} %, D2 {p2 / 2:.1f} % (Table {PAPER_TABLE[s][-1]}{note})",
                                 f"D1 {C.fmt_rate(k1, n1)}, D2 {C.fmt_rate(k2, n2)}",
-                                C.rate_greater(k2, n2, k1, n1, names=("D2", "D1"))))
+                                C.rate_greater(k2, n2, k1, n1, names=("D2", "D1"), paper=(p2 / pn2, p1 / pn1))))
     return C.claims_table(rows)
 
 
