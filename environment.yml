@@ -20,6 +20,7 @@ dependencies:
   - tqdm>=4.66
   - ipywidgets>=8.1
   - jupyterlab>=4.1
+  - numba>=0.60
   - pytest>=8.0
   - pytest-timeout>=2.3
   - pytest-xdist>=3.5

@@ -1,26 +1,35 @@
 """Chapter 06 speed figures, all measured in this run (one torch thread).
 
     python benchmarks/bench_ch06.py [--steps 600] [--warmup 200]
-    python benchmarks/bench_ch06.py --full-agent [--steps 400] [--warmup 300]   # paper-scale time estimate
+    python benchmarks/bench_ch06.py --full-agent [--steps 400] [--warmup 300]   # paper-scale ratio and time estimate
 
 Prints, in the same process and run:
 
-* env steps/s of the raw ch06 env (quick Map 2), of the env behind SaferSAC's perception wrapper (semantic and
-  U-depth detectors), beside CartPole-v1;
+* env steps/s with random actions of the raw ch06 env (quick Map 2), of the env behind SaferSAC's perception
+  wrapper (semantic and U-depth detectors) at the quick config, and the semantic one at the full config (Map 2
+  at scale 1.0), beside CartPole-v1;
 * SB3 SAC training steps/s (after ``--warmup`` random steps, one gradient step per env step) on Pendulum-v1,
-  plain SB3 SAC on the ch06 env (quick config, base action box) and SaferSAC (FPER + AASP) on the same env;
-* the ratios SaferSAC / SAC(ch06) and SaferSAC / SAC(Pendulum).
+  on the null env of :mod:`null_envs` (the SaferSAC-wrapped env's spaces, free steps), plain SB3 SAC on the
+  ch06 env (quick config, base action box) and SaferSAC (FPER + AASP) on the ch06 env, all with the quick
+  config's networks (``ObstacleSetExtractor``, 64 × 64), batch and buffer;
+* the ratio **SaferSAC on the ch06 env / SB3 SAC on the null env** (the share of SaferSAC's training time spent
+  learning rather than simulating and perceiving), and SaferSAC / SAC on ch06, SaferSAC / SAC on Pendulum.
 
-``--full-agent`` instead times a short piece of the paper-scale training loop (``CONFIG("full")``: map scale 1.0,
-256×256 nets, batch 256, buffer 200k) for SaferSAC, SAC and TD3 on the advanced level: ``--warmup`` random steps
-(env + perception, no updates), then ``--steps`` steps with one gradient step each, then deterministic evaluation
-steps on Map 2. It prints each rate and the estimate for one 220k-step agent (3 × 10k random steps + 190k update
-steps + 30 evaluation tasks on each of three maps, ≤ 400 steps each) and for the full set of 33 agents.
+``--full-agent`` instead works at ``CONFIG("full")`` (map scale 1.0, 256 × 256 nets, batch 256, buffer 200k):
+
+* the line ``full-config SaferSAC / SB3 SAC on the null env: <ratio>``: ``--warmup`` random steps, then
+  ``--steps`` timed update steps, for SB3 SAC on the null env, SaferSAC on Map 2, SB3 SAC on the null env again
+  (the better of the two SAC rates is used, so a noisy machine does not flatter the ratio);
+* a short piece of the paper-scale training loop for SaferSAC, SAC and TD3 on the advanced level (random
+  steps, update steps, deterministic evaluation steps on Map 2), each rate and the estimate for one 220k-step
+  agent (3 × 10k random steps + 190k update steps + 200 evaluation tasks per map, ≤ 400 steps each) and for
+  the full set of 33 agents.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
 import time
@@ -31,18 +40,55 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import steps_per_second  # noqa: E402
+from null_envs import null_ch06  # noqa: E402
 
 
-def env_rate(env: gym.Env, steps: int) -> float:
-    """Env steps per second with random actions: the benchmarks' shared measure (one repeat here)."""
-    return steps_per_second(env, steps, repeats=1)
+def env_rate(env: gym.Env, steps: int, repeats: int = 1) -> float:
+    """Env steps per second with random actions: the benchmarks' shared measure."""
+    return steps_per_second(env, steps, repeats=repeats)
 
 
 def train_rate(model, steps: int, warmup: int) -> float:
+    """Training steps/s: ``warmup`` steps (random actions below ``learning_starts``), then ``steps`` timed ones."""
     model.learn(warmup)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - t0)
+
+
+def sac_on_null(cfg, warmup: int, seed: int = 0):
+    """Plain SB3 SAC on the null env with the chapter's networks, extractor, batch, buffer and optimiser."""
+    from stable_baselines3 import SAC
+
+    from navlab.agents.safersac.extractor import ObstacleSetExtractor
+
+    budget = "full" if cfg.scale == 1.0 else "quick"
+    return SAC("MlpPolicy", null_ch06(budget), learning_rate=cfg.learning_rate, gamma=cfg.gamma,
+               buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=warmup, seed=seed,
+               device="cpu", verbose=0,
+               policy_kwargs=dict(features_extractor_class=ObstacleSetExtractor, net_arch=list(cfg.net_arch)))
+
+
+def safersac_on_map2(cfg, warmup: int, seed: int = 0):
+    from navlab.experiments import ch06 as exp
+
+    model = exp.build_model(exp.AGENTS["safersac"], exp.make_env(exp.AGENTS["safersac"], cfg, "map2"), cfg, seed)
+    model.learning_starts = warmup
+    return model
+
+
+def full_ratio(steps: int, warmup: int) -> None:
+    """SaferSAC on the ch06 env / SB3 SAC on the null env at CONFIG("full"), SAC timed before and after."""
+    from navlab.experiments import ch06 as exp
+
+    cfg = exp.CONFIG("full")
+    r_null_1 = train_rate(sac_on_null(cfg, warmup), steps, warmup)
+    r_ssac = train_rate(safersac_on_map2(cfg, warmup), steps, warmup)
+    r_null_2 = train_rate(sac_on_null(cfg, warmup), steps, warmup)
+    r_null = max(r_null_1, r_null_2)
+    print(f"SB3 SAC on the null env, full config: {r_null_1:.1f} then {r_null_2:.1f} steps/s (best {r_null:.1f}); "
+          f"SaferSAC on Map 2, full config: {r_ssac:.1f} steps/s ({warmup} warm-up + {steps} timed update steps)")
+    print(f"full-config SaferSAC / SB3 SAC on the null env: {r_ssac / r_null:.2f}")
 
 
 def full_agent_estimate(steps: int, warmup: int, eval_steps: int = 300) -> None:
@@ -93,43 +139,52 @@ def full_agent_estimate(steps: int, warmup: int, eval_steps: int = 300) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=600)
-    ap.add_argument("--warmup", type=int, default=200)
-    ap.add_argument("--full-agent", action="store_true", help="time the paper-scale loop and estimate one agent")
+    ap.add_argument("--steps", type=int, default=None, help="timed training steps (600; 400 with --full-agent)")
+    ap.add_argument("--warmup", type=int, default=None, help="warm-up steps (200; 300 with --full-agent)")
+    ap.add_argument("--full-agent", action="store_true", help="the paper-scale ratio and time estimate")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"torch threads 1, load average {load}")
     if args.full_agent:
-        print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, torch threads 1, "
-              f"load average {' '.join(f'{x:.2f}' for x in __import__('os').getloadavg())}")
-        full_agent_estimate(args.steps, args.warmup)
+        steps, warmup = args.steps or 400, args.warmup or 300
+        full_ratio(steps, warmup)
+        full_agent_estimate(steps, warmup)
         return
+    steps, warmup = args.steps or 600, args.warmup or 200
     from stable_baselines3 import SAC
 
     from navlab.envs.aero.ch06 import Ch06Params, SaferSACNavEnv
-    from navlab.agents.safersac.observation import SaferSACObservation
     from navlab.experiments import ch06 as exp
 
     cfg = exp.CONFIG("quick")
-    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, torch threads 1")
-    n = args.steps * 2
+    n = steps * 3
     rates = {
         "CartPole-v1 env": env_rate(gym.make("CartPole-v1"), n),
-        "ch06 raw env (quick Map 2)": env_rate(SaferSACNavEnv(Ch06Params(level="map2", scale=cfg.scale)), n),
-        "ch06 + semantic perception": env_rate(exp.make_env(exp.AGENTS["safersac"], cfg, "map2"), n),
-        "ch06 + U-depth perception (w/o SI)": env_rate(exp.make_env(exp.AGENTS["safersac_wo_si"], cfg, "map2"), n),
+        "ch06 raw env (quick Map 2)": env_rate(SaferSACNavEnv(Ch06Params(level="map2", scale=cfg.scale)), n, 2),
+        "ch06 + semantic perception": env_rate(exp.make_env(exp.AGENTS["safersac"], cfg, "map2"), n, 2),
+        "ch06 + U-depth perception (w/o SI)": env_rate(exp.make_env(exp.AGENTS["safersac_wo_si"], cfg, "map2"), n, 2),
+        "ch06 + semantic perception (full Map 2)": env_rate(exp.make_env(exp.AGENTS["safersac"], exp.CONFIG("full"),
+                                                                         "map2"), n, 2),
     }
     for k, v in rates.items():
         print(f"{k:40s} {v:10.1f} steps/s")
-    kw = dict(learning_starts=args.warmup, batch_size=cfg.batch_size, buffer_size=cfg.buffer_size, seed=0, device="cpu")
+    kw = dict(learning_starts=warmup, batch_size=cfg.batch_size, buffer_size=cfg.buffer_size, seed=0, device="cpu")
     pend = SAC("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs=dict(net_arch=list(cfg.net_arch)), **kw)
-    r_pend = train_rate(pend, args.steps, args.warmup)
+    r_pend = train_rate(pend, steps, warmup)
+    r_null_1 = train_rate(sac_on_null(cfg, warmup), steps, warmup)
     sac = exp.build_model(exp.AGENTS["sac"], exp.make_env(exp.AGENTS["sac"], cfg, "map2"), cfg, 0)
-    r_sac = train_rate(sac, args.steps, args.warmup)
-    ssac = exp.build_model(exp.AGENTS["safersac"], exp.make_env(exp.AGENTS["safersac"], cfg, "map2"), cfg, 0)
-    r_ssac = train_rate(ssac, args.steps, args.warmup)
+    sac.learning_starts = warmup
+    r_sac = train_rate(sac, steps, warmup)
+    r_ssac = train_rate(safersac_on_map2(cfg, warmup), steps, warmup)
+    r_null_2 = train_rate(sac_on_null(cfg, warmup), steps, warmup)
+    r_null = max(r_null_1, r_null_2)
     print(f"{'SB3 SAC on Pendulum-v1 (training)':40s} {r_pend:10.1f} steps/s")
+    print(f"{'SB3 SAC on the null env (training)':40s} {r_null:10.1f} steps/s  (best of {r_null_1:.1f}, {r_null_2:.1f})")
     print(f"{'SB3 SAC on ch06 (training)':40s} {r_sac:10.1f} steps/s")
     print(f"{'SaferSAC on ch06 (training)':40s} {r_ssac:10.1f} steps/s")
+    print(f"quick-config SaferSAC on the ch06 env / SB3 SAC on the null env: {r_ssac / r_null:.2f}")
     print(f"ratio SaferSAC / SAC on ch06: {r_ssac / r_sac:.2f};  SaferSAC / SAC on Pendulum: {r_ssac / r_pend:.2f}")
     full = sum(exp.CONFIG("full").stage_steps)
     quick = sum(cfg.stage_steps)

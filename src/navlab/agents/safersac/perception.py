@@ -40,7 +40,8 @@ from scipy import ndimage
 
 __all__ = [
     "CameraIntrinsics", "Detection", "pixel_offsets", "points_eq4", "points_pinhole", "iqr_mad_filter",
-    "detect_semantic", "detect_udepth", "KalmanCV", "ObstacleTracker",
+    "detect_semantic", "detect_udepth", "detect_semantic_reference", "detect_udepth_reference", "KalmanCV",
+    "ObstacleTracker",
 ]
 
 
@@ -148,8 +149,9 @@ def _detection(label: int, pts: np.ndarray, persp: np.ndarray, robust: bool, n_p
                      distance=float(persp[keep].min()), n_pixels=int(keep.sum()), box=box, n_parts=n_parts)
 
 
-def detect_semantic(planar: np.ndarray, perspective: np.ndarray, segmentation: np.ndarray, cam: CameraIntrinsics, *,
-                    robust: bool = True, merge_same_id: bool = True, min_pixels: int = 3) -> list[Detection]:
+def detect_semantic_reference(planar: np.ndarray, perspective: np.ndarray, segmentation: np.ndarray,
+                              cam: CameraIntrinsics, *, robust: bool = True, merge_same_id: bool = True,
+                              min_pixels: int = 3) -> list[Detection]:
     """Depth-semantic detection: Eq. 3-4 points, one group per object id, IQR+MAD (Eq. 5), 3D boxes.
 
     Args:
@@ -181,9 +183,9 @@ def detect_semantic(planar: np.ndarray, perspective: np.ndarray, segmentation: n
     return sorted(out, key=lambda d: d.distance)
 
 
-def detect_udepth(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrinsics, *, bin_size: float = 0.5,
-                  min_height: float = 2.0, camera_height: float | None = None, robust: bool = True,
-                  min_pixels: int = 3, median: int = 3) -> list[Detection]:
+def detect_udepth_reference(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrinsics, *,
+                            bin_size: float = 0.5, min_height: float = 2.0, camera_height: float | None = None,
+                            robust: bool = True, min_pixels: int = 3, median: int = 3) -> list[Detection]:
     """The "w/o SI" detector: U-depth map (Lin, Zhu and Alonso-Mora 2020) from depth only.
 
     The U-depth map counts, for each image column and depth bin, the pixels at that depth. A vertical
@@ -225,6 +227,124 @@ def detect_udepth(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrin
     return sorted(out, key=lambda d: d.distance)
 
 
+_KERNELS = None
+
+
+def _kernels():
+    """The compiled kernels (:mod:`navlab.agents.safersac._perception_kernels`), imported on first use."""
+    global _KERNELS
+    if _KERNELS is None:
+        from navlab.agents.safersac import _perception_kernels
+
+        _KERNELS = _perception_kernels
+    return _KERNELS
+
+
+def _points(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrinsics) -> np.ndarray:
+    pts = np.empty(planar.shape + (3,))
+    _kernels().points_eq4(planar, perspective, float(cam.cx), float(cam.cy), pts)
+    return pts
+
+
+def _detections(out_f: np.ndarray, out_i: np.ndarray, rows) -> list[Detection]:
+    return [Detection(label=int(out_i[k, 0]), centre=out_f[k, 0:3].copy(), size=out_f[k, 3:6].copy(),
+                      distance=float(out_f[k, 6]), n_pixels=int(out_i[k, 1]), box=out_f[k, 7:13].copy(),
+                      n_parts=int(out_i[k, 2])) for k in rows]
+
+
+def detect_semantic(planar: np.ndarray, perspective: np.ndarray, segmentation: np.ndarray, cam: CameraIntrinsics, *,
+                    robust: bool = True, merge_same_id: bool = True, min_pixels: int = 3) -> list[Detection]:
+    """Depth-semantic detection: Eq. 3-4 points, one group per object id, IQR+MAD (Eq. 5), 3D boxes.
+
+    Args:
+        planar, perspective: (H, W) depths (m). segmentation: (H, W) int object ids (<= 0: not an obstacle).
+        robust: apply the IQR+MAD filter (``False``: raw min/max, for the notebook's comparison).
+    Returns:
+        detections sorted by ``distance``.
+
+    Compiled (:mod:`~navlab.agents.safersac._perception_kernels`); the same detections, bit for bit, as the
+    numpy/scipy :func:`detect_semantic_reference` (which also serves ``merge_same_id=False``).
+    """
+    planar, perspective, seg = np.asarray(planar, float), np.asarray(perspective, float), np.asarray(segmentation)
+    if not (planar.shape == perspective.shape == seg.shape == (cam.height, cam.width)):
+        raise ValueError(f"planar, perspective and segmentation must all be ({cam.height}, {cam.width}), "
+                         f"got {planar.shape}, {perspective.shape}, {seg.shape}")
+    if not merge_same_id or seg.dtype.kind not in "iu":
+        return detect_semantic_reference(planar, perspective, seg, cam, robust=robust, merge_same_id=merge_same_id,
+                                         min_pixels=min_pixels)
+    n, out_f, out_i = _kernels().semantic(planar, perspective, seg, float(cam.cx), float(cam.cy),
+                                          float(cam.max_range), bool(robust), int(min_pixels))
+    return sorted(_detections(out_f, out_i, range(n)), key=lambda d: d.distance)
+
+
+def detect_udepth(planar: np.ndarray, perspective: np.ndarray, cam: CameraIntrinsics, *, bin_size: float = 0.5,
+                  min_height: float = 2.0, camera_height: float | None = None, robust: bool = True,
+                  min_pixels: int = 3, median: int = 3) -> list[Detection]:
+    """The "w/o SI" detector: U-depth map (Lin, Zhu and Alonso-Mora 2020) from depth only.
+
+    The U-depth map counts, for each image column and depth bin, the pixels at that depth. A vertical
+    obstacle of height ``h`` at depth ``d`` fills about ``h·f/d`` pixels of one bin; the ground spreads
+    over many bins. Cells with at least ``max(min_pixels, min_height·f/d)`` pixels are obstacle cells;
+    connected cells (``ndimage.label``) form one obstacle, whose pixels (columns of the blob, depth
+    within its bins) give the box; boxes lower than ``min_height / 2`` are dropped. If ``camera_height`` is known,
+    pixels within 0.3 m of the ground are removed first. The depth images are first passed through a
+    ``median`` × ``median`` median filter (speckle and flying pixels would otherwise fill U-depth cells; without
+    semantics there is no mask to confine them). Labels are -1 (no identity).
+
+    The per-blob work is compiled; the same detections, bit for bit, as :func:`detect_udepth_reference`.
+    """
+    planar, perspective = np.asarray(planar, float), np.asarray(perspective, float)
+    if planar.shape != (cam.height, cam.width) or perspective.shape != planar.shape:
+        raise ValueError(f"planar and perspective must be ({cam.height}, {cam.width})")
+    if median > 1:
+        ratio = np.where(planar > 0, perspective / np.maximum(planar, 1e-9), 1.0)
+        planar = ndimage.median_filter(planar, size=median, mode="nearest")
+        perspective = planar * ratio  # keep the exact per-pixel ray geometry of Eq. 4
+    kern = _kernels()
+    pts = _points(planar, perspective, cam)
+    valid = (planar > 0) & (perspective < cam.max_range - 1e-6)
+    if camera_height is not None:
+        valid &= pts[..., 2] < camera_height - 0.3  # z down: ground at z = camera_height
+    n_bins = int(math.ceil(cam.max_range / bin_size))
+    b = np.clip((planar / bin_size).astype(int), 0, n_bins - 1)
+    umap = np.zeros((n_bins, cam.width), int)
+    kern.umap_counts(b, valid, n_bins, umap)
+    centres = (np.arange(n_bins) + 0.5) * bin_size
+    need = np.maximum(min_pixels, min_height * cam.f / centres)[:, None]
+    cells = umap >= need
+    blobs, n = ndimage.label(cells, structure=np.ones((3, 3), bool))
+    out_f = np.empty((n, kern.N_FLOAT))
+    out_i = np.empty((n, 3), np.int64)
+    kern.udepth(blobs, n, b, valid, pts, perspective, bool(robust), out_f, out_i)
+    rows = [k for k in range(n) if out_i[k, 1] and out_i[k, 1] >= min_pixels and out_f[k, 4] >= min_height / 2]
+    return sorted(_detections(out_f, out_i, rows), key=lambda d: d.distance)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+_H = np.zeros((2, 4))
+_H[0, 0] = _H[1, 1] = 1.0
+_H = _frozen(_H)
+_EYE4 = _frozen(np.eye(4))
+_CV_MODELS: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _cv_model(dt: float, sigma_a: float) -> tuple[np.ndarray, np.ndarray]:
+    """``F`` and the process noise ``Q = σ_a² · g gᵀ`` of the constant-velocity model for ``dt``: built as the
+    filter always built them, once per (dt, σ_a) (the same arrays give the same products)."""
+    key = (dt, sigma_a)
+    model = _CV_MODELS.get(key)
+    if model is None:
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        g = np.array([[dt ** 2 / 2, 0], [0, dt ** 2 / 2], [dt, 0], [0, dt]])
+        model = _CV_MODELS[key] = (_frozen(F), _frozen(sigma_a ** 2 * g @ g.T))
+    return model
+
+
 class KalmanCV:
     """Constant-velocity Kalman filter on ``[x, y, vx, vy]`` with position measurements."""
 
@@ -235,20 +355,17 @@ class KalmanCV:
         self.n_updates, self.missed = 1, 0
 
     def predict(self, dt: float) -> None:
-        F = np.eye(4)
-        F[0, 2] = F[1, 3] = dt
-        g = np.array([[dt ** 2 / 2, 0], [0, dt ** 2 / 2], [dt, 0], [0, dt]])
+        F, Q = _cv_model(dt, self.sigma_a)
         self.x = F @ self.x
-        self.P = F @ self.P @ F.T + self.sigma_a ** 2 * g @ g.T
+        self.P = F @ self.P @ F.T + Q
 
     def update(self, z: np.ndarray) -> None:
-        H = np.zeros((2, 4))
-        H[0, 0] = H[1, 1] = 1.0
+        H = _H
         y = np.asarray(z, float) - H @ self.x
         S = H @ self.P @ H.T + self.R
         K = self.P @ H.T @ np.linalg.inv(S)
         self.x = self.x + K @ y
-        self.P = (np.eye(4) - K @ H) @ self.P
+        self.P = (_EYE4 - K @ H) @ self.P
         self.n_updates += 1
         self.missed = 0
 

@@ -54,7 +54,7 @@ import numpy as np
 from gymnasium import spaces
 
 from navlab.envs.aero.sensors import DepthCamera, DepthNoise, Lidar
-from navlab.envs.aero.vehicle import Vehicle, VehicleParams
+from navlab.envs.aero.vehicle import Vehicle, VehicleParams, clip_scalar
 from navlab.envs.aero.world import CLASS_MOVING, CLASS_TREE, World
 
 __all__ = ["LEVELS", "Ch06Params", "SaferSACNavEnv", "reward_terms", "make_world", "lidar_paper_angles"]
@@ -175,8 +175,8 @@ def reward_terms(*, d_prev: float, d_now: float, d_total: float, d_obs: float, d
                  psi_deg: float, d_crash: float = 0.4, d_col: float = 10.0) -> dict[str, float]:
     """The five continuous terms of Eq. 2, literally (distances m, speeds m/s, ω rad/s, ψ degrees)."""
     r_goal = (d_prev - d_now) / d_total
-    r_col = 1.0 - float(np.clip((d_obs - d_crash) / 5.0, 0.0, 1.0)) if d_obs < d_col else 0.0
-    r_pose = (float(np.clip(dist_line / 10.0, 0.0, 1.0)) + 0.5 * float(np.clip((z - z_goal) / 5.0, 0.0, 1.0))
+    r_col = 1.0 - clip_scalar((d_obs - d_crash) / 5.0, 0.0, 1.0) if d_obs < d_col else 0.0
+    r_pose = (clip_scalar(dist_line / 10.0, 0.0, 1.0) + 0.5 * clip_scalar((z - z_goal) / 5.0, 0.0, 1.0)
               + (abs(z) / z_max) ** 2)
     r_vel = (abs(v_z) / vz_max) ** 2 + abs(omega) / omega_max
     r_yaw = abs(psi_deg) / 90.0
@@ -239,7 +239,7 @@ class SaferSACNavEnv(gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         p, v = self.params, self.vehicle
-        frame = self.camera.render_frame(self.world, v.position, v.yaw, rng=self.np_random)
+        frame = self.camera.render_frame(self.world, v.position, v.yaw, rng=self.np_random, classes=False)
         ranges, _ = self.lidar.scan(self.world, v.position, v.yaw)
         self._last_scan = ranges
         sectors = self.lidar.sectors(ranges)[::-1]  # sensor order is right-to-left; ours left-to-right
@@ -247,8 +247,8 @@ class SaferSACNavEnv(gym.Env):
         d_goal = float(np.linalg.norm(self.goal - v.position))
         self_state = np.array([
             min(d_goal / self.d_total, 2.0), math.sin(psi), math.cos(psi),
-            float(np.clip((v.z - self.goal[2]) / p.z_max, -1, 1)), float(np.clip(v.v / p.v_base[1], 0, 1)),
-            float(np.clip(v.vz / p.vz_max, -1, 1))], np.float32)
+            clip_scalar((v.z - self.goal[2]) / p.z_max, -1, 1), clip_scalar(v.v / p.v_base[1], 0, 1),
+            clip_scalar(v.vz / p.vz_max, -1, 1)], np.float32)
         return {
             "self": self_state,
             "lidar": np.clip(sectors / p.lidar_range, 0, 1).astype(np.float32),

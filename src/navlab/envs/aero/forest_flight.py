@@ -93,15 +93,37 @@ def angles_printed(fov_h_deg: float, fov_v_deg: float, n: int = 5) -> tuple[np.n
 
 def cell_free_share(depth: np.ndarray, far_m: float, grid: int = 5) -> np.ndarray:
     """(grid, grid) share of pixels at depth ≥ ``far_m`` per cell (rows from the top, columns from
-    the left). Cells split the image as evenly as integer pixel bounds allow."""
-    H, W = depth.shape[-2:]
-    rb = np.linspace(0, H, grid + 1).round().astype(int)
-    cb = np.linspace(0, W, grid + 1).round().astype(int)
-    free = (np.asarray(depth) >= far_m).astype(float)
-    rows = np.add.reduceat(free, rb[:-1], axis=-2)
-    cells = np.add.reduceat(rows, cb[:-1], axis=-1)
-    area = np.diff(rb)[:, None] * np.diff(cb)[None, :]
-    return cells / area
+    the left). Cells split the image as evenly as integer pixel bounds allow.
+
+    One float64 image is counted by a compiled kernel; the same values, bit for bit, as the numpy
+    :func:`navlab.envs.aero.reference.cell_free_share_numpy` (which serves every other input)."""
+    d = np.asarray(depth)
+    H, W = d.shape[-2:]
+    rb, cb, area, increasing = _cells(H, W, grid)
+    if d.ndim != 2 or d.dtype != np.float64 or not increasing:
+        from navlab.envs.aero.reference import cell_free_share_numpy
+
+        return cell_free_share_numpy(depth, far_m, grid)
+    from navlab.envs.aero import _fast
+
+    out = np.empty((grid, grid))
+    _fast.cell_free_share(d, float(far_m), rb, cb, area, out)
+    return out
+
+
+_CELLS: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray, np.ndarray, bool]] = {}
+
+
+def _cells(H: int, W: int, grid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Row and column bounds, the (grid, grid) cell areas of an H × W image, and whether every cell is
+    non-empty (cached)."""
+    key = (int(H), int(W), int(grid))
+    if key not in _CELLS:
+        rb = np.linspace(0, H, grid + 1).round().astype(int)
+        cb = np.linspace(0, W, grid + 1).round().astype(int)
+        increasing = bool(np.all(np.diff(rb) > 0) and np.all(np.diff(cb) > 0))
+        _CELLS[key] = (rb, cb, np.diff(rb)[:, None] * np.diff(cb)[None, :], increasing)
+    return _CELLS[key]
 
 
 class AeroForestEnv(gym.Env):
@@ -155,9 +177,18 @@ class AeroForestEnv(gym.Env):
         return self.depth_to_obs(persp)
 
     def depth_to_obs(self, depth: np.ndarray) -> np.ndarray:
-        """(H, W) metres → (1, H, W) uint8 observation."""
-        scaled = np.clip(np.asarray(depth) / self.params.max_range, 0.0, 1.0) * 255.0
-        return np.round(scaled).astype(np.uint8)[None]
+        """(H, W) metres → (1, H, W) uint8 observation (compiled for a float64 image; the same bytes as
+        :func:`navlab.envs.aero.reference.depth_to_obs_numpy`)."""
+        d = np.asarray(depth)
+        if d.ndim != 2 or d.dtype != np.float64:
+            from navlab.envs.aero.reference import depth_to_obs_numpy
+
+            return depth_to_obs_numpy(d, self.params.max_range)
+        from navlab.envs.aero import _fast
+
+        out = np.empty((1,) + d.shape, np.uint8)
+        _fast.depth_to_uint8(d, float(self.params.max_range), out[0])
+        return out
 
     @property
     def depth(self) -> np.ndarray:

@@ -1,6 +1,9 @@
 """Sensors of the 2.5D world: a pinhole depth camera and a horizontal LiDAR fan.
 
-Both cast rays **vectorised in numpy**. Because every obstacle is a vertical prism, a ray's
+Both cast rays through compiled kernels (numba, :mod:`navlab.envs.aero._fast`) that perform, operation for
+operation, the vectorised numpy computation kept in :mod:`navlab.envs.aero.reference` (``cast_numpy``,
+``render_batch_numpy``, ``scan_batch_numpy``): the results are bit-identical, and the tests hold the two
+together. Because every obstacle is a vertical prism, a ray's
 horizontal part decides *which* obstacles it can meet and over which forward distances
 ``[s_in, s_out]`` (a 2D ray–circle / ray–rectangle test per image column), and the ray's height
 ``z(s) = z0 + b·s`` then decides *where* it meets one: it hits the side at ``s_in`` if it is still
@@ -52,11 +55,9 @@ def _pad(rows: Sequence[np.ndarray], ids: Sequence[np.ndarray], width: int) -> t
     return out, oid
 
 
-def _cull(arr: np.ndarray, oid: np.ndarray, reach: np.ndarray, origins: np.ndarray, yaws: np.ndarray,
-          half_fov: float, max_range: float) -> tuple[np.ndarray, np.ndarray]:
-    """Keep (compacted to the front) the obstacles within range and field of view."""
-    if arr.shape[1] == 0:
-        return arr, oid
+def _cull_mask(arr: np.ndarray, reach: np.ndarray, origins: np.ndarray, yaws: np.ndarray, half_fov: float,
+               max_range: float) -> np.ndarray:
+    """(B, N) mask of the obstacles within range and field of view (a cheap, conservative test)."""
     dx, dy = arr[:, :, 0] - origins[:, None, 0], arr[:, :, 1] - origins[:, None, 1]
     dist = np.hypot(dx, dy)
     keep = (dist - reach <= max_range) & np.isfinite(arr[:, :, -1])
@@ -64,6 +65,15 @@ def _cull(arr: np.ndarray, oid: np.ndarray, reach: np.ndarray, origins: np.ndarr
         off = np.abs((np.arctan2(dy, dx) - yaws[:, None] + math.pi) % (2 * math.pi) - math.pi)
         margin = np.arcsin(np.clip(reach / np.maximum(dist, 1e-12), 0.0, 1.0))
         keep &= (dist <= reach) | (off <= half_fov + margin)
+    return keep
+
+
+def _cull(arr: np.ndarray, oid: np.ndarray, reach: np.ndarray, origins: np.ndarray, yaws: np.ndarray,
+          half_fov: float, max_range: float) -> tuple[np.ndarray, np.ndarray]:
+    """Keep (compacted to the front) the obstacles within range and field of view."""
+    if arr.shape[1] == 0:
+        return arr, oid
+    keep = _cull_mask(arr, reach, origins, yaws, half_fov, max_range)
     if len(arr) == 1:  # one world: plain boolean indexing is cheaper
         k = keep[0]
         return arr[:, k], oid[:, k]
@@ -138,6 +148,50 @@ def column_intervals(cyl: np.ndarray, box: np.ndarray, origin: np.ndarray, dirs:
     return np.concatenate([c_in, b_in], axis=2), np.concatenate([c_out, b_out], axis=2)
 
 
+_FAST = None
+
+
+def _kernels():
+    """The compiled kernels (:mod:`navlab.envs.aero._fast`), imported on first use."""
+    global _FAST
+    if _FAST is None:
+        from navlab.envs.aero import _fast
+
+        _FAST = _fast
+    return _FAST
+
+
+_NO_BOXES = np.zeros(0)
+_FOV_BAND = 1e-9  # rad: an obstacle this close to the field of view's edge is culled by the numpy reference
+_NO_GROUND = np.zeros((1, 1))
+_NO_DRAWS = np.zeros((1, 1, 1))
+_LEVEL = np.zeros(1)  # the LiDAR's one row of level rays
+
+
+def _cast_world(world: World, origin: np.ndarray, yaw: float, dirs: np.ndarray, slopes: np.ndarray, s_cap: float,
+                half_fov: float, reach: float, s_out: np.ndarray, id_out: np.ndarray) -> None:
+    """Cast the rays ``dirs`` (W, 2) of one world into ``s_out``, ``id_out`` (H, W): the compiled form of
+    :func:`navlab.envs.aero.reference.cast_numpy` (same cull, same arithmetic, bit-identical results)."""
+    fast = _kernels()
+    cyl, box = world.cylinders, world.boxes
+    ox, oy, oz = float(origin[0]), float(origin[1]), float(origin[2])
+    keep = np.empty(len(cyl) + len(box), np.int8)
+    if len(box):
+        bcs, bsn = np.cos(box[:, 4]), np.sin(box[:, 4])
+    else:
+        bcs = bsn = _NO_BOXES
+    args = (ox, oy, oz, yaw, half_fov, reach, _FOV_BAND, dirs, slopes, s_cap, s_out, id_out)
+    if fast.cast(cyl, box, bcs, bsn, world.ids, keep, False, *args):
+        # an obstacle lies within 1e-9 rad of the field of view's edge: decide the cull with the reference's numpy
+        # arithmetic (its arctan2/arcsin may differ from the C library's in the last bit), then cast
+        yw = np.array([yaw])
+        o = np.asarray(origin, dtype=float)[None]
+        keep[: len(cyl)] = _cull_mask(cyl[None], cyl[None, :, 2], o, yw, half_fov, reach)[0]
+        keep[len(cyl):] = _cull_mask(box[None], np.hypot(box[None, :, 2], box[None, :, 3]), o, yw, half_fov,
+                                     reach)[0]
+        fast.cast(cyl, box, bcs, bsn, world.ids, keep, True, *args)
+
+
 def _cast(worlds: Sequence[World], origins: np.ndarray, dirs: np.ndarray, slopes: np.ndarray,
           s_cap: float, yaws: np.ndarray | None = None, half_fov: float = math.pi
           ) -> tuple[np.ndarray, np.ndarray]:
@@ -150,59 +204,22 @@ def _cast(worlds: Sequence[World], origins: np.ndarray, dirs: np.ndarray, slopes
     Returns:
         ``s`` (B, H, W) forward distance of the first obstacle hit (``inf`` if none) and the
         instance ids (B, H, W) (:data:`ID_NONE` if none).
+
+    Compiled, world by world; :func:`navlab.envs.aero.reference.cast_numpy` is the vectorised numpy form
+    (padded batches) it reproduces bit for bit, the tests hold one against the other.
     """
     B, W = dirs.shape[:2]
     H = len(slopes)
+    fast = _kernels()
     # cull by range and field of view: |dir| >= 1 per unit s, so s <= s_cap means range <= s_cap·|dir|
-    reach = s_cap * float(np.max(np.linalg.norm(dirs, axis=-1))) if dirs.size else s_cap
-    cyl, box, cid, bid = _padded(worlds, origins, yaws, half_fov, reach)
-    if cyl.shape[1] + box.shape[1] == 0:
-        return np.full((B, H, W), np.inf), np.full((B, H, W), ID_NONE, dtype=np.int32)
-    s_in, s_ex = column_intervals(cyl, box, origins[:, :2], dirs)
-    height = np.concatenate([cyl[:, :, 3], box[:, :, 5]], axis=1)  # (B, N)
-    ids = np.concatenate([cid, bid], axis=1)
-    z0 = origins[:, 2]
-    # Occluders: an obstacle whose top is above the highest ray where that ray enters it is hit at
-    # s_in by every row of the column, so nothing behind it can be seen. The nearest occluder of
-    # each column gives that column's depth for all rows; only the "partial" obstacles in front of
-    # it (short ones the upper rows pass over) need the per-row test.
-    b_max = max(float(np.max(slopes)), 0.0)
-    with np.errstate(invalid="ignore"):
-        full = (height[:, None, :] - z0[:, None, None]) >= b_max * s_in
-    occ_all = np.where(full, s_in, np.inf)
-    occ_k = np.argmin(occ_all, axis=2)  # (B, W)
-    occ_s = occ_all.min(axis=2)
-    occ_s[occ_s > s_cap] = np.inf
-    occ_id = np.where(np.isfinite(occ_s), ids[np.arange(B)[:, None], occ_k], ID_NONE)
-    s_res = np.broadcast_to(occ_s[:, None, :], (B, H, W)).copy()
-    id_res = np.broadcast_to(occ_id[:, None, :], (B, H, W)).astype(np.int32)
-    partial = ~full & (s_in <= np.minimum(s_cap, occ_s)[..., None])
-    bi, wi, ni = np.nonzero(partial)
-    if len(bi) == 0:
-        return s_res, id_res
-    p_in, p_out = s_in[bi, wi, ni], s_ex[bi, wi, ni]  # (K,)
-    p_h, p_z = height[bi, ni] - z0[bi], ids[bi, ni]
-    b = slopes[:, None]  # (H, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_top = p_h[None, :] / b  # where the ray crosses the top plane
-    # prisms extend downwards without limit (the ground hides what is below it)
-    cand_up = np.where(p_in[None, :] <= s_top, p_in[None, :], np.inf)
-    start = np.maximum(p_in[None, :], s_top)
-    cand_down = np.where(p_h[None, :] >= 0, p_in[None, :], np.where(start <= p_out[None, :], start, np.inf))
-    cand_level = np.where(p_h[None, :] >= 0, p_in[None, :], np.inf)
-    cand = np.where(b > 0, cand_up, np.where(b == 0, cand_level, cand_down))  # (H, K)
-    key = bi * W + wi
-    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    dmin = np.minimum.reduceat(cand, starts, axis=1)  # (H, G)
-    expanded = np.repeat(dmin, np.diff(np.r_[starts, len(key)]), axis=1)
-    lab = np.where((cand == expanded) & np.isfinite(cand), p_z[None, :], np.iinfo(np.int32).max)
-    lmin = np.minimum.reduceat(lab, starts, axis=1)
-    gb, gw = bi[starts], wi[starts]
-    cur = s_res[gb, :, gw].T  # (H, G)
-    nearer = dmin < cur
-    s_res[gb, :, gw] = np.where(nearer, dmin, cur).T
-    id_res[gb, :, gw] = np.where(nearer, lmin, id_res[gb, :, gw].T).T
-    return s_res, id_res
+    reach = s_cap * max(fast.max_norm(dirs[k]) for k in range(B)) if dirs.size else s_cap
+    yaws = np.zeros(B) if yaws is None else np.asarray(yaws, dtype=float)
+    s = np.empty((B, H, W))
+    ids = np.empty((B, H, W), dtype=np.int32)
+    slopes = np.ascontiguousarray(slopes, dtype=float)
+    for k, w in enumerate(worlds):
+        _cast_world(w, origins[k], float(yaws[k]), dirs[k], slopes, s_cap, half_fov, reach, s[k], ids[k])
+    return s, ids
 
 
 def class_images(worlds: Sequence[World], ids: np.ndarray) -> np.ndarray:
@@ -235,20 +252,25 @@ class DepthNoise:
     dropout_value: float = 0.0
 
     def apply(self, depth: np.ndarray, rng: np.random.Generator, max_range: float) -> np.ndarray:
+        """The noisy depth (compiled; the same draws and values as
+        :func:`navlab.envs.aero.reference.depth_noise_numpy`, which also serves other generators and
+        shapes)."""
         d = np.asarray(depth, dtype=float)
-        out = d + rng.normal(0.0, 1.0, d.shape) * (self.sigma0 + self.sigma2 * d * d)
-        if self.p_flying > 0:
-            right = np.zeros_like(d)
-            right[..., :, :-1] = d[..., :, 1:] - d[..., :, :-1]
-            down = np.zeros_like(d)
-            down[..., :-1, :] = d[..., 1:, :] - d[..., :-1, :]
-            jump = np.where(np.abs(right) >= np.abs(down), right, down)
-            edge = (np.abs(jump) > self.edge_jump) & (rng.random(d.shape) < self.p_flying)
-            out = np.where(edge, d + rng.random(d.shape) * jump, out)
-        out = np.clip(out, 0.0, max_range)
-        if self.p_dropout > 0:
-            out = np.where(rng.random(d.shape) < self.p_dropout, self.dropout_value, out)
-        return out
+        if not isinstance(rng, np.random.Generator) or d.ndim < 2:
+            from navlab.envs.aero.reference import depth_noise_numpy
+
+            return depth_noise_numpy(self, d, rng, max_range)
+        d3 = d.reshape((-1,) + d.shape[-2:])
+        # the draws, in the reference's order: normal, then (flying pixels) two uniforms, then (dropouts) one
+        z = rng.normal(0.0, 1.0, d3.shape)
+        u_edge = rng.random(d3.shape) if self.p_flying > 0 else _NO_DRAWS
+        u_val = rng.random(d3.shape) if self.p_flying > 0 else _NO_DRAWS
+        u_drop = rng.random(d3.shape) if self.p_dropout > 0 else _NO_DRAWS
+        out = np.empty(d3.shape)
+        _kernels().depth_noise(d3, z, u_edge, u_val, u_drop, float(self.sigma0), float(self.sigma2),
+                               float(self.p_flying), float(self.edge_jump), float(self.p_dropout),
+                               float(self.dropout_value), float(max_range), out)
+        return out.reshape(d.shape)
 
 
 @dataclass(frozen=True)
@@ -291,6 +313,7 @@ class DepthCamera:
         self.a = -(np.arange(self.width) + 0.5 - self.width / 2) / self.fx  # (W,) left slope
         self.b = -(np.arange(self.height) + 0.5 - self.height / 2) / self.fx  # (H,) up slope
         self.ray_scale = np.sqrt(1 + self.a[None, :] ** 2 + self.b[:, None] ** 2)  # (H, W)
+        self._half_fov = math.atan(float(np.max(np.abs(self.a)))) if self.width else 0.0
 
     @property
     def fov_v_deg(self) -> float:
@@ -309,28 +332,35 @@ class DepthCamera:
     def render_batch(self, worlds: Sequence[World], positions: np.ndarray, yaws: np.ndarray,
                      rng: np.random.Generator | None = None, classes: bool = True) -> DepthFrame:
         """Frames for B worlds at once: each array has shape (B, H, W) (``classes=False`` leaves the
-        class images as None, saving their lookup)."""
+        class images as None, saving their lookup).
+
+        Compiled world by world (:mod:`navlab.envs.aero._fast`); bit-identical to the numpy reference
+        :func:`navlab.envs.aero.reference.render_batch_numpy`."""
         positions = np.asarray(positions, dtype=float).reshape(-1, 3).copy()
         yaws = np.asarray(yaws, dtype=float).reshape(-1)
         if len(worlds) != len(positions) or len(yaws) != len(positions):
             raise ValueError(f"need one position and yaw per world: {len(worlds)} worlds, "
                              f"{len(positions)} positions, {len(yaws)} yaws")
         positions[:, 2] += self.mount_height
-        B = len(worlds)
-        dirs = self._dirs(yaws)
+        B, H, W = len(worlds), self.height, self.width
+        fast = _kernels()
+        c, s = np.cos(yaws), np.sin(yaws)
+        dirs = np.empty((B, W, 2))
         s_cap = self.max_range  # forward distance never exceeds the range
-        half = math.atan(float(np.max(np.abs(self.a)))) if self.width else 0.0
-        s, ids = _cast(worlds, positions, dirs, self.b, s_cap, yaws, half)
-        # the ground
-        g = self._ground(worlds, positions, dirs)
-        ground = g < s
-        s = np.where(ground, g, s)
-        ids = np.where(ground, ID_GROUND, ids)
-        persp = s * self.ray_scale[None]
-        out = ~(persp <= self.max_range)
-        persp = np.where(out, self.max_range, persp)
-        planar = np.where(out, self.max_range, s)
-        ids = np.where(out, ID_NONE, ids).astype(np.int32)
+        norm = max((fast.camera_dirs(self.a, float(c[k]), float(s[k]), dirs[k]) for k in range(B)), default=1.0)
+        reach = s_cap * norm if B else s_cap
+        half = self._half_fov
+        planar = np.empty((B, H, W))
+        persp = np.empty((B, H, W))
+        ids = np.empty((B, H, W), dtype=np.int32)
+        s_k = np.empty((H, W))
+        id_k = np.empty((H, W), dtype=np.int32)
+        for k, w in enumerate(worlds):
+            _cast_world(w, positions[k], float(yaws[k]), dirs[k], self.b, s_cap, half, reach, s_k, id_k)
+            flat = w.terrain.flat
+            g = _NO_GROUND if flat else self._ground_terrain(w, positions[k], dirs[k])
+            fast.camera_finish(s_k, id_k, float(positions[k, 2]), self.b, flat, g, self.ray_scale, self.max_range,
+                               planar[k], persp[k], ids[k])
         if self.noise is not None and rng is not None:
             noisy = self.noise.apply(persp, rng, self.max_range)
             planar = noisy / self.ray_scale[None]
@@ -411,11 +441,14 @@ class Lidar:
         yaws = np.asarray(yaws, dtype=float).reshape(-1)
         ang = yaws[:, None] + self.angles[None, :]
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        s, ids = _cast(worlds, positions, dirs, np.zeros(1), self.max_range, yaws,
+        s, ids = _cast(worlds, positions, dirs, _LEVEL, self.max_range, yaws,
                        min(math.radians(self.fov_deg) / 2, math.pi))
-        s, ids = s[:, 0], ids[:, 0]
-        out = ~(s <= self.max_range)
-        return np.where(out, self.max_range, s), np.where(out, ID_NONE, ids).astype(np.int32)
+        ranges = np.empty((len(worlds), self.n_rays))
+        out_ids = np.empty((len(worlds), self.n_rays), dtype=np.int32)
+        fast = _kernels()
+        for k in range(len(worlds)):
+            fast.range_finish(s[k, 0], ids[k, 0], self.max_range, ranges[k], out_ids[k])
+        return ranges, out_ids
 
     def scan(self, world: World, position: Sequence[float], yaw: float) -> tuple[np.ndarray, np.ndarray]:
         r, i = self.scan_batch([world], np.asarray(position, dtype=float)[None], np.array([yaw]))

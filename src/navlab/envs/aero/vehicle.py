@@ -24,6 +24,26 @@ import numpy as np
 from navlab.envs.aero.world import ID_GROUND, ID_NONE, World
 
 
+def clip_scalar(x, lo: float, hi: float):
+    """``float(np.clip(x, lo, hi))`` without numpy's per-call cost, for a Python or numpy float (or int) ``x``:
+    numpy's scalar clip is ``min(max(x, lo), hi)`` with ``max(a, b) = a if a >= b else b``, ``min(a, b) = a if
+    a <= b else b`` (NaN kept), done here in the same order, so the value is the same bit for bit (signed zeros
+    included; ``tests/test_aero_fast_paths.py`` checks). Anything else goes to numpy."""
+    if isinstance(x, (float, int)) and not isinstance(x, bool) and all(isinstance(b, (float, int)) for b in (lo, hi)):
+        if x != x:
+            return float(x)
+        x = x if x >= lo else lo
+        return float(x if x <= hi else hi)
+    return float(np.clip(x, lo, hi))
+
+
+_EMPTY = np.zeros(0)
+_EMPTY2 = np.zeros((0, 2))
+_EMPTY4 = np.zeros((0, 4))
+_EMPTY6 = np.zeros((0, 6))
+_NO_IDS = np.zeros(0, dtype=np.int32)
+
+
 @dataclass
 class VehicleParams:
     tau: float = 0.3
@@ -73,10 +93,14 @@ class Vehicle:
         """
         if dt <= 0:
             raise ValueError(f"dt must be > 0, got {dt}")
+        if world is not None and not world.terrain.flat:
+            from navlab.envs.aero.reference import vehicle_step_numpy
+
+            return vehicle_step_numpy(self, command, dt, world, move_world)
         p = self.params
-        u_v = float(np.clip(command[0], -p.max_speed, p.max_speed))
-        u_vz = float(np.clip(command[1], -p.max_vz, p.max_vz))
-        u_w = float(np.clip(command[2], -p.max_yaw_rate, p.max_yaw_rate))
+        u_v = clip_scalar(command[0], -p.max_speed, p.max_speed)
+        u_vz = clip_scalar(command[1], -p.max_vz, p.max_vz)
+        u_w = clip_scalar(command[2], -p.max_yaw_rate, p.max_yaw_rate)
         obstacle_speed = 0.0
         if world is not None and move_world and world.n_cylinders:
             obstacle_speed = float(np.max(np.hypot(world.velocities[:, 0], world.velocities[:, 1])))
@@ -85,29 +109,25 @@ class Vehicle:
         n = max(1, int(math.ceil(speed * dt / max_sub)))
         h = dt / n
         k = 1.0 - math.exp(-h / p.tau) if p.tau > 0 else 1.0
-        clearance = math.inf
-        for i in range(n):
-            if world is not None and move_world:
-                world.step(h)
-            v0, vz0, w0 = self.v, self.vz, self.yaw_rate
-            self.v += (u_v - self.v) * k
-            self.vz += (u_vz - self.vz) * k
-            self.yaw_rate += (u_w - self.yaw_rate) * k
-            # trapezoid over the substep
-            yaw_mid = self.yaw + 0.5 * h * (w0 + self.yaw_rate) / 2
-            vm = 0.5 * (v0 + self.v)
-            self.x += vm * math.cos(yaw_mid) * h
-            self.y += vm * math.sin(yaw_mid) * h
-            self.z += 0.5 * (vz0 + self.vz) * h
-            self.yaw = (self.yaw + 0.5 * (w0 + self.yaw_rate) * h + math.pi) % (2 * math.pi) - math.pi
-            if self.z > p.z_max:
-                self.z, self.vz = p.z_max, min(self.vz, 0.0)
-            if world is not None:
-                d, hid = world.surface_distance(self.x, self.y, self.z - p.safety_radius)
-                g = self.z - world.ground_height(self.x, self.y)
-                if g < d:
-                    d, hid = g, ID_GROUND
-                clearance = min(clearance, d)
-                if d < p.safety_radius:
-                    return StepReport(True, hid, clearance, i + 1)
-        return StepReport(False, ID_NONE, clearance, n)
+        # the substeps, compiled (navlab.envs.aero._fast.fly): bit-identical to the Python loop of
+        # navlab.envs.aero.reference.vehicle_step_numpy, which stays the path for worlds with terrain
+        from navlab.envs.aero import _fast
+
+        state = np.array([self.x, self.y, self.z, self.yaw, self.v, self.vz, self.yaw_rate])
+        if world is None:
+            w, cyl, vel, box, bcs, bsn, ids = None, _EMPTY4, _EMPTY2, _EMPTY6, _EMPTY, _EMPTY, _NO_IDS
+            bounds, t = (0.0, 1.0, 0.0, 1.0), 0.0
+        else:
+            w, cyl, vel, box, ids = world, world.cylinders, world.velocities, world.boxes, world.ids
+            bounds, t = world.bounds, world.time
+            bcs, bsn = (np.cos(box[:, 4]), np.sin(box[:, 4])) if len(box) else (_EMPTY, _EMPTY)
+        move = w is not None and bool(move_world)
+        collided, hit, clearance, done, t = _fast.fly(
+            state, u_v, u_vz, u_w, n, h, k, float(p.z_max), float(p.safety_radius), w is not None, move,
+            cyl, vel, box, bcs, bsn, ids, *(float(b) for b in bounds), float(t))
+        self.x, self.y, self.z, self.yaw, self.v, self.vz, self.yaw_rate = (float(q) for q in state)
+        if move:
+            w.time = t
+        if collided:
+            return StepReport(True, int(hit), float(clearance), int(done))
+        return StepReport(False, ID_NONE, float(clearance), int(done))

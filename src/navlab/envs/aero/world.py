@@ -64,6 +64,9 @@ class Terrain:
         return self.amplitude * np.sin(k * np.asarray(x)) * np.sin(k * np.asarray(y))
 
 
+_NO_ROWS = np.zeros(0)
+
+
 def _as_rows(values: Iterable[Sequence[float]] | np.ndarray | None, width: int, what: str) -> np.ndarray:
     if values is None:
         return np.zeros((0, width))
@@ -172,27 +175,15 @@ class World:
     def surface_distance(self, x: float, y: float, z: float) -> tuple[float, int]:
         """Horizontal distance (m) from a point to the nearest obstacle *surface* at height ``z``
         (obstacles lower than ``z`` are ignored; a point inside an obstacle gives a negative
-        distance), and that obstacle's instance id (:data:`ID_NONE` when there is none)."""
-        best, best_id = math.inf, ID_NONE
-        if self.n_cylinders:
-            c = self.cylinders
-            d = np.hypot(c[:, 0] - x, c[:, 1] - y) - c[:, 2]
-            d = np.where(c[:, 3] >= z, d, np.inf)
-            k = int(np.argmin(d))
-            if d[k] < best:
-                best, best_id = float(d[k]), int(self.ids[k])
-        if self.n_boxes:
-            b = self.boxes
-            dx, dy = x - b[:, 0], y - b[:, 1]
-            cs, sn = np.cos(b[:, 4]), np.sin(b[:, 4])
-            lx, ly = np.abs(cs * dx + sn * dy) - b[:, 2], np.abs(-sn * dx + cs * dy) - b[:, 3]
-            outside = np.hypot(np.maximum(lx, 0), np.maximum(ly, 0))
-            d = np.where((lx > 0) | (ly > 0), outside, np.maximum(lx, ly))
-            d = np.where(b[:, 5] >= z, d, np.inf)
-            k = int(np.argmin(d))
-            if d[k] < best:
-                best, best_id = float(d[k]), int(self.ids[self.n_cylinders + k])
-        return best, best_id
+        distance), and that obstacle's instance id (:data:`ID_NONE` when there is none).
+
+        Compiled; bit-identical to :func:`navlab.envs.aero.reference.surface_distance_numpy`."""
+        from navlab.envs.aero import _fast
+
+        b = self.boxes
+        bcs, bsn = (np.cos(b[:, 4]), np.sin(b[:, 4])) if len(b) else (_NO_ROWS, _NO_ROWS)
+        d, k = _fast.surface_distance(self.cylinders, b, bcs, bsn, self.ids, float(x), float(y), float(z))
+        return float(d), int(k)
 
     def ground_height(self, x: float, y: float) -> float:
         return float(self.terrain.height(x, y))
@@ -227,47 +218,29 @@ def poisson_disk(rng: np.random.Generator, bounds: Sequence[float], min_dist: fl
     """Bridson's Poisson-disk sampling: points in ``bounds`` no two closer than ``min_dist``.
 
     Each step takes a random active point, draws ``k`` candidates at distances in
-    ``[min_dist, 2·min_dist)`` around it (vectorised), and accepts the first one far enough from
+    ``[min_dist, 2·min_dist)`` around it, and accepts the first one far enough from
     every point in the surrounding grid cells; an active point without an acceptable candidate
     retires. Returns an ``(n, 2)`` array; deterministic for a given ``rng`` state.
+
+    Compiled (numba draws from ``rng`` exactly as numpy does); bit-identical to
+    :func:`navlab.envs.aero.reference.poisson_disk_numpy`, which also serves a generator numba cannot take.
     """
     if min_dist <= 0:
         raise ValueError(f"min_dist must be > 0, got {min_dist}")
     xmin, xmax, ymin, ymax = (float(b) for b in bounds)
     if not (xmin < xmax and ymin < ymax):
         raise ValueError(f"bounds must be (xmin, xmax, ymin, ymax) with min < max, got {bounds}")
+    if not isinstance(rng, np.random.Generator):
+        from navlab.envs.aero.reference import poisson_disk_numpy
+
+        return poisson_disk_numpy(rng, bounds, min_dist, k, max_points)
+    from navlab.envs.aero import _fast
+
+    min_dist = float(min_dist)
     cell = min_dist / math.sqrt(2)
     nx, ny = int(math.ceil((xmax - xmin) / cell)), int(math.ceil((ymax - ymin) / cell))
-    grid = -np.ones((nx + 10, ny + 10), dtype=int)  # 5 cells of padding on each side
-    pts = np.zeros((nx * ny + 1, 2))
-    n = 0
-    active: list[int] = []
-
-    def add(p: np.ndarray) -> None:
-        nonlocal n
-        grid[int((p[0] - xmin) / cell) + 5, int((p[1] - ymin) / cell) + 5] = n
-        pts[n] = p
-        active.append(n)
-        n += 1
-
-    add(np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)]))
-    while active and (max_points is None or n < max_points):
-        idx = int(rng.integers(len(active)))
-        base = pts[active[idx]]
-        rad = rng.uniform(min_dist, 2 * min_dist, k)
-        ang = rng.uniform(0, 2 * math.pi, k)
-        cand = base + np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
-        inside = (cand[:, 0] >= xmin) & (cand[:, 0] < xmax) & (cand[:, 1] >= ymin) & (cand[:, 1] < ymax)
-        i, j = int((base[0] - xmin) / cell) + 5, int((base[1] - ymin) / cell) + 5
-        near = grid[i - 5:i + 6, j - 5:j + 6].ravel()
-        near = pts[near[near >= 0]]
-        d2 = ((cand[:, None, :] - near[None, :, :]) ** 2).sum(axis=2)
-        ok = inside & np.all(d2 >= min_dist ** 2, axis=1)
-        if ok.any():
-            add(cand[int(np.argmax(ok))])
-        else:
-            active.pop(idx)
-    return pts[:n].copy()
+    return _fast.poisson_disk(rng, xmin, xmax, ymin, ymax, min_dist, min_dist ** 2, int(k),
+                              -1 if max_points is None else int(max_points), cell, nx, ny)
 
 
 @dataclass(frozen=True)
