@@ -144,3 +144,53 @@ def test_bad_sensor_arguments_are_named():
         DepthCamera(16, 9, 90, 0)
     with pytest.raises(ValueError, match="multiple of n_sectors"):
         Lidar(n_rays=100, n_sectors=32)
+
+
+# ---------------------------------------------------------------------------------------------- colour camera
+def test_color_camera_follows_the_depth_cameras_geometry_and_fogs_with_distance():
+    from navlab.envs.aero import ColorCamera, DepthCamera
+    from navlab.envs.aero.sensors import CLASS_COLOURS, SKY_HORIZON
+    from navlab.envs.aero.world import CLASS_NONE, CLASS_TREE, World
+
+    near = World(cylinders=np.array([[4.0, 0.0, 0.5, 10.0]]))
+    far = World(cylinders=np.array([[15.0, 0.0, 0.5, 10.0]]))
+    cam, depth = ColorCamera(64, 36, 90.0, 20.0), DepthCamera(64, 36, 90.0, 20.0)
+    img_near, img_far = cam.render(near, (0.0, 0.0, 3.0), 0.0), cam.render(far, (0.0, 0.0, 3.0), 0.0)
+    assert img_near.shape == (36, 64, 3) and img_near.dtype == np.uint8
+    frame = depth.render_frame(near, (0.0, 0.0, 3.0), 0.0)
+    tree = frame.classes == CLASS_TREE
+    assert tree.any()
+    # the tree's pixels are where the depth camera sees it, coloured green, and darker when it is farther away
+    g = img_near[tree].astype(int)
+    assert np.all(g[:, 1] > g[:, 0]) and np.all(g[:, 1] > g[:, 2])
+    centre = (18, 32)
+    assert img_near[centre][1] > img_far[centre][1]
+    expect = np.rint(np.array(CLASS_COLOURS[CLASS_TREE]) * (1 - 0.7 * frame.perspective[centre] / 20.0))
+    assert np.array_equal(img_near[centre], expect.astype(np.uint8))
+    # nothing within range: sky above the horizon (bluer near the top), dark ground below
+    top, above, below = img_near[0, 0].astype(int), img_near[17, 0].astype(int), img_near[35, 0].astype(int)
+    assert frame.classes[0, 0] == CLASS_NONE and top[2] > top[0] and np.abs(above - SKY_HORIZON).max() < 20
+    assert below.sum() < above.sum()
+    with pytest.raises(ValueError, match="fog"):
+        ColorCamera(fog=1.0)
+
+
+def test_rgb_state_is_an_option_of_the_forest_env_with_the_same_rewards():
+    from gymnasium.utils.env_checker import check_env
+
+    from navlab.envs.aero import AeroForestEnv, AeroForestParams
+
+    rgb, dep = AeroForestEnv(AeroForestParams(observation="rgb")), AeroForestEnv(AeroForestParams())
+    check_env(rgb, skip_render_check=True)
+    assert rgb.observation_space.shape == (3, 36, 64) and dep.observation_space.shape == (1, 36, 64)
+    o, _ = rgb.reset(seed=4)
+    dep.reset(seed=4)
+    for a in (12, 3, 20, 12, 7):
+        o, r, term, trunc, _ = rgb.step(a)
+        od, rd, termd, truncd, _ = dep.step(a)
+        assert r == rd and term == termd and np.array_equal(rgb.depth, dep.depth)
+        if term or trunc:
+            break
+    assert np.array_equal(o.transpose(1, 2, 0), rgb.rgb_view())
+    with pytest.raises(ValueError, match="observation"):
+        AeroForestEnv(AeroForestParams(observation="infrared"))

@@ -45,7 +45,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from navlab.envs.aero.sensors import DepthCamera
+from navlab.envs.aero.sensors import ColorCamera, DepthCamera
 from navlab.envs.aero.vehicle import Vehicle, VehicleParams
 from navlab.envs.aero.world import CLASS_NAMES, ForestSpec, World, forest
 
@@ -70,6 +70,7 @@ class AeroForestParams:
     altitude: float = 3.0
     max_steps: int = 300
     collision_penalty: float = -1.0
+    observation: str = "depth"  # the state: "depth" (§4.2, §6; the chapter's) or "rgb" (§4.3's colour image)
     start_base: int = 100_000
     forest: ForestSpec = field(default_factory=ForestSpec)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
@@ -142,13 +143,18 @@ class AeroForestEnv(gym.Env):
             raise ValueError(f"far_m must lie in (0, max_range={params.max_range}], got {params.far_m}")
         if params.max_steps < 1 or params.dt <= 0 or params.speed <= 0:
             raise ValueError("max_steps, dt and speed must be positive")
+        if params.observation not in ("depth", "rgb"):
+            raise ValueError(f"observation must be 'depth' or 'rgb', got {params.observation!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.params = params
         self.render_mode = render_mode
         self.camera = DepthCamera(params.width, params.height, params.fov_deg, params.max_range)
         self.theta_deg, self.phi_deg = angles_corrected(params.fov_deg, self.camera.fov_v_deg, params.grid)
-        self.observation_space = spaces.Box(0, 255, (1, params.height, params.width), dtype=np.uint8)
+        self.color_camera = (ColorCamera(params.width, params.height, params.fov_deg, params.max_range)
+                             if params.observation == "rgb" else None)
+        channels = 3 if params.observation == "rgb" else 1  # channel-first images, as SB3's CnnPolicy reads them
+        self.observation_space = spaces.Box(0, 255, (channels, params.height, params.width), dtype=np.uint8)
         self.action_space = spaces.Discrete(params.grid**2)
         self._fixed_world = world
         self.world: World = world.copy() if world is not None else forest(0, params.forest)
@@ -172,9 +178,20 @@ class AeroForestEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         v = self.vehicle
+        if self.color_camera is not None:  # the RGB state: rewards still read the depth image (§4.3)
+            frame = self.camera.render_frame(self.world, (v.x, v.y, v.z), v.yaw, classes=True)
+            self._depth, self._labels = frame.perspective, frame.instance
+            return np.ascontiguousarray(self.color_camera.colorize(frame).transpose(2, 0, 1))
         planar, persp, labels = self.camera.render(self.world, (v.x, v.y, v.z), v.yaw)
         self._depth, self._labels = persp, labels
         return self.depth_to_obs(persp)
+
+    def rgb_view(self) -> np.ndarray:
+        """The first-person colour image (H, W, 3) uint8 of the current pose (whatever the state is)."""
+        v = self.vehicle
+        cam = self.color_camera or ColorCamera(self.params.width, self.params.height, self.params.fov_deg,
+                                               self.params.max_range)
+        return cam.render(self.world, (v.x, v.y, v.z), v.yaw)
 
     def depth_to_obs(self, depth: np.ndarray) -> np.ndarray:
         """(H, W) metres → (1, H, W) uint8 observation (compiled for a float64 image; the same bytes as

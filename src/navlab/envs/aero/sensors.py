@@ -1,4 +1,4 @@
-"""Sensors of the 2.5D world: a pinhole depth camera and a horizontal LiDAR fan.
+"""Sensors of the 2.5D world: a pinhole depth camera, a colour camera on the same geometry, and a horizontal LiDAR fan.
 
 Both cast rays through compiled kernels (numba, :mod:`navlab.envs.aero._fast`) that perform, operation for
 operation, the vectorised numpy computation kept in :mod:`navlab.envs.aero.reference` (``cast_numpy``,
@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from navlab.envs.aero.world import CLASS_GROUND, CLASS_NONE, ID_GROUND, ID_NONE, World
+from navlab.envs.aero.world import CLASS_GROUND, CLASS_MOVING, CLASS_NONE, CLASS_TREE, CLASS_WALL, ID_GROUND, ID_NONE, World
 
 _BIG = 1e9
 
@@ -461,3 +461,74 @@ class Lidar:
 
     def sector_minima(self, world: World, position: Sequence[float], yaw: float) -> np.ndarray:
         return self.sectors(self.scan(world, position, yaw)[0])
+
+
+# ---------------------------------------------------------------------------------------------- colour
+#: RGB (0-255) of each class as the colour camera sees it, and of the sky at the horizon and the zenith
+CLASS_COLOURS: dict[int, tuple[int, int, int]] = {CLASS_GROUND: (118, 100, 66), CLASS_TREE: (46, 112, 52),
+                                                  CLASS_WALL: (150, 150, 158), CLASS_MOVING: (196, 64, 44)}
+SKY_HORIZON: tuple[int, int, int] = (206, 222, 240)
+SKY_ZENITH: tuple[int, int, int] = (104, 152, 222)
+
+
+class ColorCamera:
+    """A pinhole colour camera with :class:`DepthCamera`'s conventions (field of view, pixel centres, range).
+
+    What a pixel shows: the class colour of what its ray meets within ``max_range`` (:data:`CLASS_COLOURS`:
+    ground, tree, wall, moving obstacle), darkened with distance by a simple fog,
+    ``colour · (1 − fog · range / max_range)``, so that distance is visible (a far tree is darker than a near
+    one); a ray that meets nothing shows the sky if it points above the horizon (a gradient from
+    :data:`SKY_HORIZON` to :data:`SKY_ZENITH` with the ray's elevation) and the darkest ground shade below it
+    (ground beyond the range). The geometry is the depth camera's own frame (:meth:`DepthCamera.render_frame`),
+    so the colour and depth images of one pose line up pixel for pixel.
+
+    Args:
+        width, height: image size in pixels.
+        fov_deg: horizontal field of view (degrees); the vertical one follows from the aspect ratio.
+        max_range: range of the underlying depth frame (m).
+        fog: darkening at ``max_range``, in [0, 1) (0: no fog).
+    """
+
+    def __init__(self, width: int = 64, height: int = 36, fov_deg: float = 90.0, max_range: float = 20.0,
+                 fog: float = 0.7):
+        if not 0.0 <= fog < 1.0:
+            raise ValueError(f"ColorCamera: fog must lie in [0, 1), got {fog}")
+        self.depth = DepthCamera(width, height, fov_deg, max_range)
+        self.width, self.height, self.fov_deg, self.max_range, self.fog = width, height, fov_deg, max_range, fog
+        lut = np.zeros((max(CLASS_COLOURS) + 1, 3), dtype=float)
+        for k, c in CLASS_COLOURS.items():
+            lut[k] = c
+        self._lut = lut
+        # elevation of each image row's centre (the depth camera's b = -(v + 0.5 - H/2)/fy), in [-1, 1] of the
+        # half field of view: the sky gradient's coordinate
+        v = np.arange(height) + 0.5
+        self._up = np.clip(-(v - height / 2) / (height / 2), -1.0, 1.0)
+
+    @property
+    def fov_v_deg(self) -> float:
+        return self.depth.fov_v_deg
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "fov_deg": self.fov_deg, "max_range": self.max_range,
+                "fog": self.fog}
+
+    def colorize(self, frame: DepthFrame) -> np.ndarray:
+        """The colour image (H, W, 3) uint8 of a depth frame of this camera (with class labels)."""
+        if frame.classes is None:
+            raise ValueError("ColorCamera.colorize needs a frame with class labels (render_frame(classes=True))")
+        cls = np.asarray(frame.classes)
+        h, w = cls.shape
+        shade = 1.0 - self.fog * np.clip(np.asarray(frame.perspective, float) / self.max_range, 0.0, 1.0)
+        img = self._lut[np.clip(cls, 0, len(self._lut) - 1)] * shade[..., None]
+        nothing = cls == CLASS_NONE
+        up = np.broadcast_to(self._up[:, None], (h, w))
+        t = np.clip(up, 0.0, 1.0)[..., None]
+        sky = (1 - t) * np.asarray(SKY_HORIZON, float) + t * np.asarray(SKY_ZENITH, float)
+        far_ground = np.asarray(CLASS_COLOURS[CLASS_GROUND], float) * (1.0 - self.fog)
+        fill = np.where((up > 0)[..., None], sky, far_ground)
+        img = np.where(nothing[..., None], fill, img)
+        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+    def render(self, world: World, position: Sequence[float], yaw: float) -> np.ndarray:
+        """The colour image seen from ``position`` (x, y, z in m) looking along ``yaw`` (rad): uint8 (H, W, 3)."""
+        return self.colorize(self.depth.render_frame(world, position, yaw, classes=True))
