@@ -55,6 +55,8 @@ def _parser() -> argparse.ArgumentParser:
                                 "(default: your own folder, results/pretrained/<experiment>/)")
             s.add_argument("--force", action="store_true",
                            help="allow replacing an agent trained at a larger budget")
+            s.add_argument("--set", dest="options", action="append", default=[], metavar="KEY=VALUE",
+                           help="a chapter-specific training option (repeatable), e.g. ch02's observation=rgb")
     sw = sub.add_parser("sweep", help="run an experiment's resumable sweep (one result file per run)")
     sw.add_argument("experiment", help="an experiment with a sweep (see `navlab list`: marked [sweep])")
     sw.add_argument("--budget", default=None, help=budget_help)
@@ -140,8 +142,20 @@ def _train(exp: Experiment, budget: str, seeds: list[int], args: argparse.Namesp
     command = "navlab " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     where = "data/pretrained" if args.ship else "results/pretrained"
     print(f"navlab: training {exp.name} at budget {budget!r}, seeds {seeds}, into {where}/{exp.name}")
-    for path in exp.train(budget=budget, seeds=seeds, progress=not args.no_progress, command=command,
-                          ship=args.ship, force=args.force):
+    kwargs = {}
+    if args.options:
+        bad = [o for o in args.options if "=" not in o]
+        if bad:
+            return _error(f"--set takes KEY=VALUE, got {bad[0]!r}")
+        if "options" not in inspect.signature(exp.train).parameters:
+            return _error(f"experiment {exp.name!r} takes no --set options for training")
+        kwargs["options"] = dict(o.split("=", 1) for o in args.options)
+    try:
+        paths = exp.train(budget=budget, seeds=seeds, progress=not args.no_progress, command=command,
+                          ship=args.ship, force=args.force, **kwargs)
+    except ValueError as err:
+        return _error(str(err))
+    for path in paths:
         print(f"wrote {path}")
     return 0
 

@@ -92,14 +92,20 @@ EVAL_START_OFFSET = 0  # fixed evaluation starts 0..n-1 (forest seeds start_base
 VALIDATION_START_OFFSET = 10_000  # quality-floor starts, disjoint from the evaluation starts
 
 
-def env_params_for(budget: str) -> AeroForestParams:
-    """The env a budget trains and evaluates on (only the image size differs)."""
+STATES = ("depth", "rgb")
+"""The DQN's state: the depth image (§4.2, §6; the chapter's) or the colour image (§4.3; a sensitivity)."""
+
+
+def env_params_for(budget: str, observation: str = "depth") -> AeroForestParams:
+    """The env a budget trains and evaluates on (only the image size differs; ``observation`` the state)."""
+    if observation not in STATES:
+        raise ValueError(f"observation must be one of {', '.join(STATES)}, got {observation!r}")
     h, w = DQN_CONFIG.image(budget)
-    return AeroForestParams(width=w, height=h)
+    return AeroForestParams(width=w, height=h, observation=observation)
 
 
-def make_env(budget: str = "quick", **kwargs: Any) -> AeroForestEnv:
-    return AeroForestEnv(env_params_for(budget), **kwargs)
+def make_env(budget: str = "quick", observation: str = "depth", **kwargs: Any) -> AeroForestEnv:
+    return AeroForestEnv(env_params_for(budget, observation), **kwargs)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -417,17 +423,20 @@ def tracking_trace(reference: str, speed_cm_s: float = -100.0, start_cm: float =
 
 # ----------------------------------------------------------------------------------------------
 # training and agents
-def dqn_name(seed: int, budget: str | None = "quick") -> str:
+def dqn_name(seed: int, budget: str | None = "quick", observation: str = "depth") -> str:
     """``dqn_seed0`` for the quick set (smoke and quick), ``dqn_full_seed0`` for the full set
-    (:func:`navlab.budget.agent_set`): the full agents ship beside the quick ones."""
-    return agent_name("dqn", agent_set_tag(budget), f"seed{seed}")
+    (:func:`navlab.budget.agent_set`): the full agents ship beside the quick ones; ``dqn_rgb_seed0`` for an
+    agent on the RGB state."""
+    return agent_name("dqn", "rgb" if observation == "rgb" else "", agent_set_tag(budget), f"seed{seed}")
 
 
-def quality_floor(budget: str) -> dict:
+def quality_floor(budget: str, observation: str = "depth") -> dict:
     """What every shipped agent must reach on validation starts (a regression floor, well above
-    straight flight's ~20 m but far below the reactive rule)."""
-    return {"metric": "mean_distance_m", "min": 30.0 if budget != "smoke" else 0.0, "episodes": 10,
-            "starts_from": VALIDATION_START_OFFSET}
+    straight flight's ~20 m but far below the reactive rule). RGB-state agents at quick barely learn
+    (29-68 m on the validation starts: the finding of the state sensitivity, docs/ch02.md), so theirs is
+    15 m: it still fails an agent that crashes within the first metres."""
+    floor = 0.0 if budget == "smoke" else (30.0 if observation == "depth" else 15.0)
+    return {"metric": "mean_distance_m", "min": floor, "episodes": 10, "starts_from": VALIDATION_START_OFFSET}
 
 
 CHECKPOINT_EVERY: PerBudget[int | None] = PerBudget(smoke=None, quick=None, full=20_000)
@@ -446,11 +455,11 @@ def train_run_dir(seed: int, budget: str | None = None) -> Path:
     return (Path(root) if root else REPO_ROOT / "results" / "ch02" / "train") / dqn_name(seed, budget)
 
 
-def _finish(model: Any, budget: str, seed: int, seconds: float, history: Sequence, extra: dict | None = None
-            ) -> tuple[Any, dict]:
+def _finish(model: Any, budget: str, seed: int, seconds: float, history: Sequence, extra: dict | None = None,
+            observation: str = "depth") -> tuple[Any, dict]:
     c = DQN_CONFIG
-    floor = quality_floor(budget)
-    val = evaluate(model_policy(model), make_env(budget),
+    floor = quality_floor(budget, observation)
+    val = evaluate(model_policy(model), make_env(budget, observation),
                    range(floor["starts_from"], floor["starts_from"] + floor["episodes"]))
     out = {"train_seconds": seconds, "timesteps": c.timesteps(budget), "kept_at": c.keep_at(budget),
            "learning_rate": c.learning_rate(budget), "history": [list(h) for h in history],
@@ -461,29 +470,29 @@ def _finish(model: Any, budget: str, seed: int, seconds: float, history: Sequenc
 
 
 def train_agent(budget: str, seed: int, progress: bool = False, run_dir: str | Path | None = None,
-                chunk: int | None = None):
+                chunk: int | None = None, observation: str = "depth"):
     """Train one DQN; returns ``(model, extra)`` for the store.
 
     The weights kept are those at ``keep_at`` (Table 4's 140 000 at full; training goes on to 200 000 so the
     loss and Q curves show what comes after). Where :data:`CHECKPOINT_EVERY` sets a chunk (full; or ``chunk``
     / ``run_dir`` given) the run trains in chunks inside :func:`train_run_dir` and resumes from its last chunk;
     ε decays over the whole run (:class:`~navlab.agents.sb3.checkpoint.RunProgressSchedule`), so a chunked
-    run is the run one ``learn`` call would make.
+    run is the run one ``learn`` call would make. ``observation="rgb"`` trains on the colour state (one call).
     """
     budget = resolve_budget(budget)
     chunk = chunk if chunk is not None else CHECKPOINT_EVERY(budget)
-    if chunk is None and run_dir is None:
+    if (chunk is None and run_dir is None) or observation != "depth":
         from navlab.seeding import seed_everything
 
         seed_everything(seed)
-        env = make_env(budget)
+        env = make_env(budget, observation)
         env.reset(seed=seed)
         model = build_model(env, budget, seed)
         c = DQN_CONFIG
         cb = _history_callback(c.log_every(budget), c.keep_at(budget), f"DQN seed {seed}", progress)
         t0 = time.perf_counter()
         model.learn(total_timesteps=c.timesteps(budget), callback=cb)
-        return _finish(model, budget, seed, time.perf_counter() - t0, cb.history)
+        return _finish(model, budget, seed, time.perf_counter() - t0, cb.history, observation=observation)
     from navlab.agents.sb3.checkpoint import run_lock
 
     folder = Path(run_dir) if run_dir is not None else train_run_dir(seed, budget)
@@ -561,31 +570,53 @@ def _train_chunked(budget: str, seed: int, progress: bool, folder: Path, chunk: 
 
 
 def train(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
-          command: str | None = None, ship: bool = False, force: bool = False) -> list[Path]:
-    """``navlab train ch02``: one DQN per seed, saved through the pretrained store."""
+          command: str | None = None, ship: bool = False, force: bool = False,
+          observation: str = "depth") -> list[Path]:
+    """``navlab train ch02``: one DQN per seed, saved through the pretrained store (``observation="rgb"``: the
+    RGB-state agents of the state sensitivity, ``dqn_rgb_seed<N>``)."""
     budget = resolve_budget(budget)
     seeds = list(default_seeds(budget) if seeds is None else seeds)
     paths = []
     for seed in seeds:
-        model, extra = train_agent(budget, seed, progress)
-        cmd = command or f"navlab train ch02 --budget {budget} --seed {seed}{' --ship' if ship else ''}"
-        paths.append(save_pretrained(model, CHAPTER, dqn_name(seed, budget), command=cmd, seed=seed, budget=budget,
-                                     env_params=env_params_for(budget).to_dict(), extra=extra, ship=ship,
-                                     force=force))
+        model, extra = train_agent(budget, seed, progress, observation=observation)
+        rgb = f" --set observation={observation}" if observation != "depth" else ""
+        cmd = command or f"navlab train ch02 --budget {budget} --seed {seed}{rgb}{' --ship' if ship else ''}"
+        paths.append(save_pretrained(model, CHAPTER, dqn_name(seed, budget, observation), command=cmd, seed=seed,
+                                     budget=budget, env_params=env_params_for(budget, observation).to_dict(),
+                                     extra=extra, ship=ship, force=force))
     return paths
 
 
-def get_agents(budget: str, seeds: Sequence[int], progress: bool = True) -> dict[int, tuple[Any, Any]]:
+def get_agents(budget: str, seeds: Sequence[int], progress: bool = True,
+               observation: str = "depth") -> dict[int, tuple[Any, Any]]:
     """seed → (model, record): the stored agent when one matches, else trained now (and saved in
     the user folder)."""
     out = {}
-    params = env_params_for(budget).to_dict()
+    params = env_params_for(budget, observation).to_dict()
     for seed in seeds:
         out[seed] = get_or_train(
-            CHAPTER, dqn_name(seed, budget), env_params=params, train_fn=lambda s=seed: train_agent(budget, s, progress),
+            CHAPTER, dqn_name(seed, budget, observation), env_params=params,
+            train_fn=lambda s=seed: train_agent(budget, s, progress, observation=observation),
             budget=budget, seed=seed, command=f"navlab train ch02 --budget {budget} --seed {seed}",
-            env=make_env(budget))
+            env=make_env(budget, observation))
     return out
+
+
+def state_comparison(budget: str, seeds: Sequence[int], progress: bool = False) -> pd.DataFrame:
+    """The state sensitivity (§4.3 vs §4.2/§6): DQN on the depth state and on the RGB state, each seed's agent
+    flown from the same fixed evaluation starts; one row per state and seed: mean distance (m), collision-free
+    flights / flights. Rewards come from the depth image in both (only the network's input differs)."""
+    starts = range(EVAL_START_OFFSET, EVAL_START_OFFSET + EVAL_CONFIG.n_starts(budget))
+    rows = []
+    for observation in STATES:
+        agents = get_agents(budget, seeds, progress, observation=observation)
+        env = make_env(budget, observation)
+        for seed in seeds:
+            ev = evaluate(model_policy(agents[seed][0]), env, starts, progress, f"DQN {observation} {seed}")
+            rows.append({"state": observation, "seed": seed, "mean_distance_m": float(ev["distance_m"].mean()),
+                         "collision_free": int(ev["collision_free"].sum()), "flights": len(ev),
+                         "source": agents[seed][1].source})
+    return pd.DataFrame(rows)
 
 
 def default_seeds(budget: str) -> list[int]:
@@ -841,15 +872,29 @@ def agent_quality(record: Any, episodes: int) -> float:
     from navlab.pretrained import load_record_model
 
     budget = record.budget
-    model = load_record_model(record, env_params_for(budget).to_dict())
+    observation = record.env_params.get("observation", "depth")
+    model = load_record_model(record, env_params_for(budget, observation).to_dict())
     start = int(record.extra.get("quality_floor", {}).get("starts_from", VALIDATION_START_OFFSET))
-    ev = evaluate(model_policy(model), make_env(budget), range(start, start + int(episodes)))
+    ev = evaluate(model_policy(model), make_env(budget, observation), range(start, start + int(episodes)))
     return float(ev["distance_m"].mean())
 
 
 def _train_cli(budget: str, seeds: Sequence[int], progress: bool, command: str, ship: bool = False,
-               force: bool = False) -> list[Path]:
-    return train(budget, seeds, progress, command, ship=ship, force=force)
+               force: bool = False, options: dict[str, str] | None = None) -> list[Path]:
+    """``navlab train ch02 [--set observation=rgb]``: the chapter's depth agents, or the RGB-state ones."""
+    opts = dict(options or {})
+    observation = opts.pop("observation", "depth")
+    if opts:
+        raise ValueError(f"unknown ch02 training option(s) {sorted(opts)}; ch02 takes observation=depth|rgb")
+    if observation not in STATES:
+        raise ValueError(f"observation must be one of {', '.join(STATES)}, got {observation!r}")
+    if observation == "depth":
+        return train(budget, seeds, progress, command, ship=ship, force=force)
+    paths = []
+    for seed in seeds:  # one record per seed, each with its own one-seed command
+        cmd = f"navlab train ch02 --budget {budget} --seed {seed} --set observation={observation}" + (" --ship" if ship else "")
+        paths += train(budget, [seed], progress, cmd, ship=ship, force=force, observation=observation)
+    return paths
 
 
 EXPERIMENT = Experiment(
@@ -862,3 +907,4 @@ EXPERIMENT = Experiment(
     key_figures=("training_curves", "trajectories", "table1"),
     agent_quality=agent_quality,
 )
+

@@ -147,3 +147,35 @@ def tracking(trace_output: pd.DataFrame, trace_median: pd.DataFrame):
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def first_person_views(rgb: np.ndarray, depth: np.ndarray, max_range: float):
+    """The colour image (§4.3's state) beside the depth image (§4.2's) of one pose, as Figs. 35-36 show them.
+
+    ``rgb``: (H, W, 3) uint8; ``depth``: (H, W) perspective range in m (near = bright)."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 2.8))
+    axes[0].imshow(rgb)
+    axes[0].set_title("RGB camera (§4.3: 'the RGB image is the current state')")
+    im = axes[1].imshow(depth, cmap="gray_r", vmin=0, vmax=max_range)
+    axes[1].set_title("depth camera (§4.2, §6: the chapter's state)")
+    fig.colorbar(im, ax=axes[1], label="range (m)", fraction=0.03)
+    for ax in axes:
+        ax.set_xticks([]), ax.set_yticks([])
+    fig.tight_layout()
+    return fig
+
+
+def state_comparison(df: pd.DataFrame):
+    """Mean distance flown per seed on the depth state and on the RGB state (:func:`~navlab.experiments.ch02.state_comparison`)."""
+    fig, ax = plt.subplots(figsize=(4.5, 3))
+    states = list(dict.fromkeys(df["state"]))
+    for i, s in enumerate(states):
+        v = df[df["state"] == s]["mean_distance_m"].to_numpy()
+        ax.scatter(np.full(len(v), i), v, color="C0" if s == "depth" else "C3", zorder=3)
+        ax.hlines(v.mean(), i - 0.25, i + 0.25, color="k")
+    ax.set_xticks(range(len(states)), [f"{s} state" for s in states])
+    ax.set_xlim(-0.6, len(states) - 0.4)
+    ax.set_ylabel("mean distance before a collision (m)")
+    ax.set_title("DQN on the depth vs the RGB state (one dot per seed)")
+    fig.tight_layout()
+    return fig
