@@ -506,35 +506,31 @@ def _train_chunked(budget: str, seed: int, progress: bool, folder: Path, chunk: 
     import torch
     from stable_baselines3 import DQN
 
-    from navlab.agents.sb3.checkpoint import RunProgressSchedule, replay_path, save_checkpoint
-    from navlab.fileio import atomic_save, atomic_write_text
+    from navlab.agents.sb3.checkpoint import RunProgressSchedule, end_chunk, load_checkpoint, read_run_state
+    from navlab.fileio import atomic_save
     from navlab.seeding import seed_everything
 
     c = DQN_CONFIG
     total, keep_at = int(c.timesteps(budget)), int(c.keep_at(budget))
-    latest, state_file, kept_file = folder / "latest.zip", folder / "state.json", folder / "kept.pt"
-    ident = json.loads(json.dumps({"seed": int(seed), "budget": budget, "env_params": env_params_for(budget).to_dict(),
-                                   "timesteps": total, "keep_at": keep_at,
-                                   "learning_rate": c.learning_rate(budget)}))
-    state = json.loads(state_file.read_text()) if state_file.exists() else None
+    kept_file = folder / "kept.pt"
+    ident = {"seed": int(seed), "budget": budget, "env_params": env_params_for(budget).to_dict(),
+             "timesteps": total, "keep_at": keep_at, "learning_rate": c.learning_rate(budget)}
+    state = read_run_state(folder, ident)
     env = make_env(budget)
-    if state is not None and latest.exists():
-        if {k: state.get(k) for k in ident} != ident:
-            raise ValueError(f"run {folder} was made with other settings; move it away to train again")
+    if state is not None:
         done = int(state["steps_done"])
-        model = DQN.load(latest, env=env, device="cpu")
-        if done < total:
-            model.load_replay_buffer(str(replay_path(latest)))
-        model._last_obs = None  # a new env: learn() resets it
+        model = load_checkpoint(DQN, folder, env, replay=done < total)
         seed_everything(seed + 7919 * (done // chunk + 1), env)
-        env.reset(seed=seed + done)
         state["resumed_at"].append(done)
     else:
         seed_everything(seed)
         env.reset(seed=seed)
         model = build_model(env, budget, seed)
-        state = {**ident, "steps_done": 0, "history": [], "wall_s": 0.0, "resumed_at": [], "chunk_wall": []}
+        state = {**json.loads(json.dumps(ident)), "steps_done": 0, "history": [], "wall_s": 0.0, "resumed_at": [],
+                 "chunk_wall": []}
     base_schedule = model.exploration_schedule
+    if isinstance(base_schedule, RunProgressSchedule):  # a resumed run saved the last chunk's wrapper
+        base_schedule = base_schedule.schedule
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -553,11 +549,7 @@ def _train_chunked(budget: str, seed: int, progress: bool, folder: Path, chunk: 
         state["chunk_wall"].append([state["steps_done"], state["wall_s"]])
         if cb.kept is not None:
             atomic_save(lambda name: torch.save(cb.kept, name), kept_file, ".pt")
-        last = state["steps_done"] >= total
-        save_checkpoint(model, latest, replay=not last)
-        atomic_write_text(state_file, json.dumps(state) + "\n")
-        if last and replay_path(latest).exists():
-            replay_path(latest).unlink()  # gigabytes, no longer needed once the run is complete
+        end_chunk(model, folder, state, last=state["steps_done"] >= total)
         if bar is not None:
             bar.update(n)
     if bar is not None:

@@ -269,37 +269,29 @@ def _train_chunked(name: str, seed: int, budget: str, progress: bool, folder: Pa
                    ) -> tuple[Any, dict]:
     import json
 
-    from navlab.agents.sb3.checkpoint import replay_path, save_checkpoint
-    from navlab.fileio import atomic_write_text
+    from navlab.agents.sb3.checkpoint import end_chunk, load_checkpoint, read_run_state
     from navlab.seeding import seed_everything
 
     spec, cfg = AGENTS[name], CONFIG(budget)
     total = int(sum(cfg.stage_steps))
     starts = [int(x) for x in np.concatenate([[0], np.cumsum(cfg.stage_steps)[:-1]])]
-    latest, state_file = folder / "latest.zip", folder / "state.json"
     training = {k: v for k, v in cfg.as_dict().items() if k != "eval_episodes"}  # evaluation may change later
-    ident = json.loads(json.dumps({"agent": name, "seed": int(seed), "budget": budget, "config": training,
-                                   "env_params": recorded_env_params(spec, cfg)}))
-    state = json.loads(state_file.read_text()) if state_file.exists() else None
-    if state is not None and latest.exists():
-        if {k: state.get(k) for k in ident} != ident:
-            raise ValueError(f"run {folder} was made with another agent, budget, config or env parameters; "
-                             "move it away to train again")
+    ident = {"agent": name, "seed": int(seed), "budget": budget, "config": training,
+             "env_params": recorded_env_params(spec, cfg)}
+    state = read_run_state(folder, ident)
+    if state is not None:
         done = int(state["steps_done"])
         env = make_env(spec, cfg, CURRICULUM[_stage_of(done, cfg.stage_steps)])
-        model = _model_class(spec).load(latest, env=env, device="cpu")
-        if done < total:
-            model.load_replay_buffer(str(replay_path(latest)))
-            if isinstance(model.replay_buffer, FPERReplayBuffer):
-                model.replay_buffer.clear_staged()  # the cut episode never ends
-        model._last_obs = None  # the env is new: learn() resets it before the next step
+        model = load_checkpoint(_model_class(spec), folder, env, replay=done < total)
+        if done < total and isinstance(model.replay_buffer, FPERReplayBuffer):
+            model.replay_buffer.clear_staged()  # the cut episode never ends
         seed_everything(seed + 7919 * (done // chunk + 1), env)
         state["resumed_at"].append(done)
     else:
         seed_everything(seed)
         env = make_env(spec, cfg, CURRICULUM[0])
         model = build_model(spec, env, cfg, seed)
-        state = {**ident, "steps_done": 0, "stage_start": [], "actor_loss": [], "train_episodes": [],
+        state = {**json.loads(json.dumps(ident)), "steps_done": 0, "stage_start": [], "actor_loss": [], "train_episodes": [],
                  "wall_s": 0.0, "resumed_at": [], "chunk_wall": []}
     bar = None
     if progress:
@@ -328,11 +320,7 @@ def _train_chunked(name: str, seed: int, budget: str, progress: bool, folder: Pa
         state["chunk_wall"].append([state["steps_done"], state["wall_s"]])
         if isinstance(model.replay_buffer, FPERReplayBuffer):
             state["buffer_sizes"] = model.replay_buffer.buffer_sizes()
-        last = state["steps_done"] >= total
-        save_checkpoint(model, latest, replay=not last)
-        atomic_write_text(state_file, json.dumps(state) + "\n")
-        if last and replay_path(latest).exists():
-            replay_path(latest).unlink()  # hundreds of MB, no longer needed once the run is complete
+        end_chunk(model, folder, state, last=state["steps_done"] >= total)
         if bar is not None:
             bar.update(n)
     if bar is not None:

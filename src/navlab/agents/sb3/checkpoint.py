@@ -14,7 +14,8 @@ from typing import Any, Iterator
 
 from navlab.fileio import atomic_save
 
-__all__ = ["run_lock", "save_checkpoint", "replay_path", "RunProgressSchedule"]
+__all__ = ["run_lock", "save_checkpoint", "replay_path", "RunProgressSchedule", "read_run_state", "load_checkpoint",
+           "end_chunk"]
 
 
 @contextlib.contextmanager
@@ -72,3 +73,53 @@ class RunProgressSchedule:
     def __call__(self, progress_remaining: float) -> float:
         done = self.start + (1.0 - progress_remaining) * self.length
         return self.schedule(1.0 - done / self.total)
+
+
+# ---------------------------------------------------------------------------------------------- chunked runs
+LATEST, STATE = "latest.zip", "state.json"
+
+
+def read_run_state(folder: str | Path, ident: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``state.json`` of a run folder that holds a checkpoint (``None`` for a new run).
+
+    ``ident`` (JSON-able) names what the run is: a folder made with other values raises a ``ValueError``
+    rather than being continued."""
+    import json
+
+    folder = Path(folder)
+    if not ((folder / STATE).exists() and (folder / LATEST).exists()):
+        return None
+    state = json.loads((folder / STATE).read_text())
+    ident = json.loads(json.dumps(ident))
+    differ = [k for k in ident if state.get(k) != ident[k]]
+    if differ:
+        raise ValueError(f"run {folder} was made with another agent or other settings (differ: {', '.join(differ)}); "
+                         "move it away to train again")
+    return state
+
+
+def load_checkpoint(model_cls: Any, folder: str | Path, env: Any, replay: bool = True) -> Any:
+    """The model of a run folder's ``latest.zip`` on ``env`` (a new env), with its replay buffer when ``replay``.
+
+    The env is new, so the next ``learn()`` must reset it: SB3 keeps the previous env's last observation in
+    ``_last_obs`` (saved with the model), which this clears — the one private attribute the chunked runs touch."""
+    path = Path(folder) / LATEST
+    model = model_cls.load(path, env=env, device="cpu")
+    if replay:
+        model.load_replay_buffer(str(replay_path(path)))
+    model._last_obs = None
+    return model
+
+
+def end_chunk(model: Any, folder: str | Path, state: dict[str, Any], last: bool) -> None:
+    """After a chunk: the model (and, unless the run is complete, its replay buffer) and ``state`` written
+    atomically; once complete, the replay buffer (hundreds of MB to GB) is deleted."""
+    import json
+
+    from navlab.fileio import atomic_write_text
+
+    folder = Path(folder)
+    save_checkpoint(model, folder / LATEST, replay=not last)
+    atomic_write_text(folder / STATE, json.dumps(state) + "\n")
+    if last and replay_path(folder / LATEST).exists():
+        replay_path(folder / LATEST).unlink()
