@@ -880,13 +880,9 @@ def _train_cli(budget: str, seeds: Sequence[int], progress: bool, command: str, 
         raise ValueError(f"unknown ch02 training option(s) {sorted(opts)}; ch02 takes observation=depth|rgb")
     if observation not in STATES:
         raise ValueError(f"observation must be one of {', '.join(STATES)}, got {observation!r}")
-    if observation == "depth":
-        return train(budget, seeds, progress, command, ship=ship, force=force)
-    paths = []
-    for seed in seeds:  # one record per seed, each with its own one-seed command
-        cmd = f"navlab train ch02 --budget {budget} --seed {seed} --set observation={observation}" + (" --ship" if ship else "")
-        paths += train(budget, [seed], progress, cmd, ship=ship, force=force, observation=observation)
-    return paths
+    # the RGB agents' records get train()'s one-seed command each (navlab train ch02 ... --set observation=rgb)
+    return train(budget, seeds, progress, command if observation == "depth" else None, ship=ship, force=force,
+                 observation=observation)
 
 
 EXPERIMENT = Experiment(
