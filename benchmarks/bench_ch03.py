@@ -66,7 +66,7 @@ def timed(fn, repeats: int = 5) -> tuple[float, float]:
 
 
 def train_steps_per_s(algorithm: str, env_fn, steps: int) -> float:
-    model = ch03.build_model(algorithm, env_fn(), "quick", 0, env_fn=env_fn)
+    model = ch03.build_model(algorithm, env_fn(), ch03.CONFIG.quick, 0, env_fn=env_fn)
     t0 = time.perf_counter()
     model.learn(steps)
     return steps / (time.perf_counter() - t0)

@@ -96,3 +96,28 @@ def test_seed_everything_validates_and_is_reproducible():
     assert np.array_equal(g1.random(3), g2.random(3)) and torch.equal(t1, torch.rand(2))
     with pytest.raises(ValueError, match="non-negative"):
         seed_everything(-1)
+
+
+def test_config_values_are_those_of_the_per_field_config():
+    """One Ch01Config per budget (issue #20) with the values the per-field PerBudgets had, and the
+    budget-string entry points notebook 01 and the benchmark call (``SEEDS(BUDGET)``, ``SETUPS[m].episodes(BUDGET)``)."""
+    import dataclasses
+
+    old = {"smoke": ({"cliff_world": 500, "environment_1": 800, "environment_2": 800}, [0, 1], 150),
+           "quick": ({"cliff_world": 3000, "environment_1": 1500, "environment_2": 1500}, list(range(10)), 800),
+           "full": ({"cliff_world": 10000, "environment_1": 5000, "environment_2": 5000}, list(range(30)), 3000)}
+    for budget, (episodes, seeds, panel) in old.items():
+        cfg = ch01.CONFIG(budget)
+        assert dict(cfg.episodes) == episodes and list(cfg.seeds) == seeds and cfg.panel_episodes == panel
+        assert cfg.budget == budget and set(cfg.episodes) == set(ch01.SETUPS)
+        assert ch01.SEEDS(budget) == ch01.default_seeds(budget) == get("ch01").default_seeds(budget) == seeds
+        assert {m: s.episodes(budget) for m, s in ch01.SETUPS.items()} == episodes
+        assert dataclasses.replace(cfg, budget="custom") == cfg  # the label is left out of comparisons
+
+
+def test_train_one_takes_its_episodes_from_the_config():
+    import dataclasses
+
+    small = dataclasses.replace(ch01.CONFIG.smoke, episodes={**ch01.CONFIG.smoke.episodes, "cliff_world": 7})
+    _, res = ch01.train_one(ch01.SETUPS["cliff_world"], "sarsa", 0, small)
+    assert len(res.history) == 7

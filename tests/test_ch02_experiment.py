@@ -7,6 +7,8 @@ import pytest
 from navlab.claims import CLAIM_COLUMNS, HOLDS
 from navlab.experiments import ch02
 
+SMOKE = ch02.CONFIG.smoke
+
 
 @pytest.fixture(scope="module")
 def smoke_result(tmp_path_factory):
@@ -37,17 +39,17 @@ def test_run_returns_a_claims_table_and_figures(smoke_result, tmp_path):
 
 
 def test_references_behave_as_described():
-    env = ch02.make_env("smoke")
+    env = ch02.make_env(SMOKE)
     starts = range(3)
     straight = ch02.evaluate(ch02.straight_policy, env, starts)
     reactive = ch02.evaluate(ch02.reactive_policy, env, starts)
     assert reactive["distance_m"].mean() > straight["distance_m"].mean()
-    assert ch02.scene_success(ch02.fly_scene(ch02.reactive_policy, "one_tree", 0.0, "smoke"))
-    assert not ch02.scene_success(ch02.fly_scene(ch02.straight_policy, "one_tree", 0.0, "smoke"))
+    assert ch02.scene_success(ch02.fly_scene(ch02.reactive_policy, "one_tree", 0.0, SMOKE))
+    assert not ch02.scene_success(ch02.fly_scene(ch02.straight_policy, "one_tree", 0.0, SMOKE))
 
 
 def test_evaluation_is_reproducible():
-    env = ch02.make_env("smoke")
+    env = ch02.make_env(SMOKE)
     a = ch02.evaluate(ch02.random_policy(3), env, range(3))
     b = ch02.evaluate(ch02.random_policy(3), env, range(3))
     pd.testing.assert_frame_equal(a, b)
@@ -64,8 +66,8 @@ def test_table1_side_by_side_has_the_papers_rows():
 
 
 def test_td_loss_equals_sb3_on_the_same_batch():
-    env = ch02.make_env("smoke")
-    model = ch02.build_model(env, "smoke", 0)
+    env = ch02.make_env(SMOKE)
+    model = ch02.build_model(env, SMOKE, 0)
     model.learn(250)
     batch = ch02.replay_batch(model, 32, seed=2)
     ours, _ = ch02.td_loss(model, batch)
@@ -98,7 +100,7 @@ def test_claim_rules_reject_a_one_sided_reading():
 
 
 def test_training_is_reproducible_for_a_seed():
-    _, a = ch02.train_agent("smoke", 5)
-    _, b = ch02.train_agent("smoke", 5)
+    _, a = ch02.train_agent(SMOKE, 5)
+    _, b = ch02.train_agent(SMOKE, 5)
     assert a["history"] == b["history"] and len(a["history"]) >= 1
     assert a["validation_mean_distance_m"] == b["validation_mean_distance_m"]

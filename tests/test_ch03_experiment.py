@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -10,7 +11,7 @@ import pandas as pd
 import pytest
 
 from navlab.envs.connectivity_city import START_POINTS
-from navlab.experiments import ch03, get
+from navlab.experiments import ch03, ch03_train, get
 from navlab.papers import table
 from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pretrained, shipped_dir, user_dir
 
@@ -29,10 +30,10 @@ def test_full_budget_uses_tables_5_2_and_5_3():
         assert getattr(dqn, k) == pytest.approx(v), k
     # and the SB3 models built at full really carry them
     env = ch03.make_env("DQN")
-    m = ch03.build_model("DQN", env, "full", 0)
+    m = ch03.build_model("DQN", env, ch03.CONFIG.full, 0)
     assert (m.learning_rate, m.gamma, m.buffer_size, m.batch_size, m.learning_starts,
             m.exploration_fraction, m.target_update_interval) == (1e-4, 0.9, 1_000_000, 32, 5000, 0.2, 10_000)
-    m = ch03.build_model("A2C", ch03.make_env("A2C"), "full", 0)
+    m = ch03.build_model("A2C", ch03.make_env("A2C"), ch03.CONFIG.full, 0)
     assert (m.learning_rate, m.gamma, m.ent_coef) == (7e-4, 0.9, 1e-4)
     # what Table 5.2 leaves out is SB3's default at full: one env, n_steps 5, log_std_init 0
     import stable_baselines3 as sb3
@@ -44,14 +45,43 @@ def test_full_budget_uses_tables_5_2_and_5_3():
 
 @pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
 def test_dqn_and_a2c_get_the_same_env_steps_at_every_budget(budget):
-    assert ch03.CONFIG.dqn_steps(budget) == ch03.CONFIG.a2c_steps(budget) == ch03.CONFIG.steps(budget)
+    cfg = ch03.CONFIG(budget)
+    assert cfg.dqn_steps == cfg.a2c_steps == cfg.steps and cfg.budget == budget
+
+
+# the values of the per-field config before it became one Ch03Config per budget (issue #20): the shipped
+# agents' records carry the hyperparameters and the start jitter, so none may change
+OLD_CONFIG = {
+    "smoke": dict(steps=400, dqn=(5e-4, 0.9, 5_000, 32, 100, 0.2, 100), a2c=(7e-4, 0.9, 1e-4, 8, -1.0),
+                  seeds=(0,), eval_every=200),
+    "quick": dict(steps=100_000, dqn=(5e-4, 0.9, 50_000, 32, 1_000, 0.2, 1_000), a2c=(7e-4, 0.9, 1e-4, 8, -1.0),
+                  seeds=(0, 1, 2), eval_every=2_000),
+    "full": dict(steps=300_000, dqn=(1e-4, 0.9, 1_000_000, 32, 5_000, 0.2, 10_000), a2c=(7e-4, 0.9, 1e-4, 1, 0.0),
+                 seeds=(0, 1, 2), eval_every=10_000),
+}
+
+
+@pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
+def test_config_values_are_those_of_the_per_field_config(budget):
+    cfg, old = ch03.CONFIG(budget), OLD_CONFIG[budget]
+    assert (cfg.steps, cfg.seeds, cfg.eval_every, cfg.train_start_jitter_m) == (
+        old["steps"], old["seeds"], old["eval_every"], 20.0)
+    assert cfg.dqn == ch03.DQNHyper(*old["dqn"], net_arch=(64, 64))
+    lr, gamma, ent, n_envs, log_std = old["a2c"]
+    assert cfg.a2c == ch03.A2CHyper(lr, gamma, ent, n_steps=5, gae_lambda=1.0, n_envs=n_envs, log_std_init=log_std,
+                                    net_arch=(64, 64))
+    # notebook 03 reads fields per budget (CONFIG.seeds(BUDGET), CONFIG.a2c("full")): the same objects
+    assert (ch03.CONFIG.seeds(budget), ch03.CONFIG.dqn(budget), ch03.CONFIG.a2c(budget)) == (cfg.seeds, cfg.dqn, cfg.a2c)
+    # the budget label is left out of comparisons (and of agent records)
+    assert dataclasses.replace(cfg, budget="custom") == cfg
+    assert ch03.as_config(budget) is cfg and ch03.as_config(cfg) is cfg
 
 
 def test_best_checkpoint_is_chosen_on_validation_starts_not_evaluation_starts(monkeypatch):
     assert not set(ch03.VALIDATION_STARTS) & set(START_POINTS)
     # inside the training starts' jitter
     for v in ch03.VALIDATION_STARTS:
-        assert min(abs(v[0] - s[0]) for s in START_POINTS) <= ch03.CONFIG.train_start_jitter_m and v[1] == 0
+        assert min(abs(v[0] - s[0]) for s in START_POINTS) <= ch03.CONFIG.smoke.train_start_jitter_m and v[1] == 0
     seen = []
     real_fly = ch03.fly
 
@@ -59,8 +89,8 @@ def test_best_checkpoint_is_chosen_on_validation_starts_not_evaluation_starts(mo
         seen.append(tuple(start) if not isinstance(start, int) else start)
         return real_fly(model, algorithm, start, *a, **k)
 
-    monkeypatch.setattr(ch03, "fly", spy)
-    ch03.train_agent("DQN", "smoke", 0, timesteps=400)
+    monkeypatch.setattr(ch03_train, "fly", spy)  # train_agent's validation flights are ch03_train's
+    ch03.train_agent("DQN", ch03.CONFIG.smoke, 0, timesteps=400)
     assert seen and set(seen) == set(ch03.VALIDATION_STARTS)
 
 
@@ -188,15 +218,15 @@ def test_claims_follow_the_numbers_and_the_noise_rule():
 def test_full_agents_are_a_set_of_their_own():
     assert ch03.pretrained_name("DQN", 0) == ch03.pretrained_name("DQN", 0, budget="smoke") == "dqn_w050-050_seed0"
     assert ch03.pretrained_name("A2C", 2, budget="full") == "a2c_w050-050_full_seed2"
-    quick = ch03.training_jobs("quick", [0, 1, 2])
-    full = ch03.training_jobs("full", [0, 1, 2])
+    quick = ch03.training_jobs(ch03.CONFIG.quick, [0, 1, 2])
+    full = ch03.training_jobs(ch03.CONFIG.full, [0, 1, 2])
     assert len(quick) == 2 * (3 + len(ch03.OMEGA_SETTINGS) - 1) and len(full) == 6
     assert {w for _, _, w in full} == {ch03.DEFAULT_OMEGA}
     names_q = {ch03.pretrained_name(a, s, w, "quick") for a, s, w in quick}
     names_f = {ch03.pretrained_name(a, s, w, "full") for a, s, w in full}
     assert len(names_f) == 6 and not names_q & names_f
     with pytest.raises(ValueError, match="seed"):
-        ch03.training_jobs("quick", [])
+        ch03.training_jobs(ch03.CONFIG.quick, [])
 
 
 def test_train_smoke_writes_loadable_records():
@@ -214,8 +244,9 @@ def test_train_smoke_writes_loadable_records():
 
 
 def test_training_is_reproducible():
-    a, _, _ = ch03.train_agent("A2C", "smoke", 1, timesteps=100)
-    b, _, _ = ch03.train_agent("A2C", "smoke", 1, timesteps=100)
+    small = dataclasses.replace(ch03.CONFIG.smoke, steps=100)
+    a, _, _ = ch03.train_agent("A2C", small, 1)
+    b, _, _ = ch03.train_agent("A2C", small, 1)
     fa, fb = ch03.fly(a, "A2C", 1), ch03.fly(b, "A2C", 1)
     assert np.array_equal(fa["path"], fb["path"])
 
@@ -226,11 +257,12 @@ def test_experiment_is_registered():
 
 
 def test_reward_variant_flights_train_in_the_variant_and_report_each_start():
-    flights = ch03.reward_variant_flights("A2C", "smoke", 0, sinr_reward="literal")
+    small = dataclasses.replace(ch03.CONFIG.smoke, steps=200)  # a config object, as the package passes it
+    flights = ch03.reward_variant_flights("A2C", small, 0, sinr_reward="literal")
     assert [f["start"] for f in flights] == list(ch03.START_LABELS)
     for f in flights:
         assert f["steps"] >= 1 and np.isfinite(f["return"]) and len(f["end"]) == 2
         if f["truncated"]:  # only the 60-step limit truncates
             assert f["steps"] == 60 and not f["reached_goal"]
     with pytest.raises(ValueError, match="sinr_reward"):
-        ch03.reward_variant_flights("A2C", "smoke", 0, sinr_reward="half")
+        ch03.reward_variant_flights("A2C", "smoke", 0, sinr_reward="half")  # a budget name, as notebook 03 passes it

@@ -106,7 +106,7 @@ def test_run_smoke_tables_claims_figures():
     for s in r.extra["seeds"]:
         ep = r.tables[f"{s}_episodes"]
         n_agents = ep.groupby(["name", "seed"]).ngroups
-        assert len(ep) == n_agents * ch04.CONFIG.eval_episodes("smoke")
+        assert len(ep) == n_agents * ch04.CONFIG.smoke.eval_episodes
         assert set(ep["outcome"]) <= {"target_reached", "collision", "step_limit", "exited_workspace"}
         side = r.tables[f"{ch04.PAPER_TABLE[s]}_{s}_vs_paper"]
         assert any("paper: Table" in c for c in side.columns)

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from navlab.envs.usv import grid_names
-from navlab.experiments import ch04
+from navlab.experiments import ch04, ch04_eval
 from navlab.pretrained import PretrainedMismatchError, list_pretrained, load_pretrained
 
 RECORDS = list_pretrained("ch04", source="shipped")
@@ -135,8 +135,8 @@ def test_train_records_resumes_and_caches(user_agent, monkeypatch):
     assert paths[0].stat().st_mtime_ns == mtime  # finished agents are skipped
     # train stored the evaluation: evaluate_grid reads it without evaluating again
     calls = []
-    real = ch04._evaluate_row
-    monkeypatch.setattr(ch04, "_evaluate_row", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
+    real = ch04_eval._evaluate_row  # evaluate_grid's own module: patching the ch04 facade would not reach it
+    monkeypatch.setattr(ch04_eval, "_evaluate_row", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
     first = ch04.evaluate_grid("CA2", [6], "smoke", progress=False, agents=["C_1_2"], with_disturbance=False)
     assert calls == [] and len(first) == 3
     # a changed weights file is a miss (the key holds its hash), and the stale entry is replaced
@@ -166,7 +166,7 @@ def test_cache_key_changes_with_episodes_env_and_version(user_agent, monkeypatch
     k = ch04.evaluation_key(rec, env, 3)
     assert k != ch04.evaluation_key(rec, env, 4)
     assert k != ch04.evaluation_key(rec, ch04.env_params("CA2", "C_1_2", disturbance=True), 3)
-    monkeypatch.setattr(ch04, "EVAL_VERSION", ch04.EVAL_VERSION + 1)
+    monkeypatch.setattr(ch04_eval, "EVAL_VERSION", ch04.EVAL_VERSION + 1)  # evaluation_key reads it there
     assert k != ch04.evaluation_key(rec, env, 3)
 
 
@@ -175,8 +175,8 @@ def test_corrupt_cache_is_recomputed_not_trusted(user_agent, monkeypatch):
     path = ch04.cache_path("user", 3)
     path.write_text("{ not json")
     calls = []
-    real = ch04._evaluate_row
-    monkeypatch.setattr(ch04, "_evaluate_row", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
+    real = ch04_eval._evaluate_row  # evaluate_grid's own module: patching the ch04 facade would not reach it
+    monkeypatch.setattr(ch04_eval, "_evaluate_row", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
     ep = ch04.evaluate_grid("CA2", [6], "smoke", progress=False, agents=["C_1_2"], with_disturbance=False)
     assert calls == ["C_1_2"] and len(ep) == 3
     assert json.loads(path.read_text())  # rewritten as valid JSON

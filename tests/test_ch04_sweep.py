@@ -7,7 +7,7 @@ import pytest
 
 from navlab.cli import main
 from navlab.envs.usv import grid_names
-from navlab.experiments import ch04
+from navlab.experiments import ch04, ch04_eval, ch04_train
 from navlab.sweep import SweepRun, load_results, run_sweep
 
 
@@ -84,7 +84,7 @@ def test_ppo_defaults_come_from_sb3_and_the_old_tuning_is_an_option():
     cfg = ch04.PPO_SETTINGS["sb3_defaults"]
     for k in ch04.PPO_FIELDS:
         assert getattr(cfg, k) == sig[k].default, k
-    assert ch04.ppo_setting(None) is cfg and ch04.CONFIG.ppo == cfg
+    assert ch04.ppo_setting(None) is cfg and all(ch04.CONFIG(b).ppo == cfg for b in ("smoke", "quick", "full"))
     assert (cfg.n_steps, cfg.batch_size, cfg.n_epochs) == (2048, 64, 10)  # SB3 2.x, as installed
     tuned = ch04.ppo_setting("tuned")
     assert (tuned.n_steps, tuned.batch_size, tuned.n_epochs) == (1024, 128, 5)
@@ -117,20 +117,20 @@ def test_run_writes_one_file_and_rerun_skips(tmp_path):
 
 def test_interrupted_sweep_keeps_finished_runs(tmp_path, monkeypatch):
     runs = [_run("C_1_1"), _run("C_3_3")]
-    real = ch04.train_agent
+    real = ch04_train.train_agent
 
-    def flaky(scenario, agent, seed, budget=None, progress=False, ppo=None):
+    def flaky(scenario, agent, seed, cfg, progress=False, ppo=None):
         if agent == "C_3_3":
             raise KeyboardInterrupt("simulated interrupt")
-        return real(scenario, agent, seed, budget, ppo=ppo)
+        return real(scenario, agent, seed, cfg, ppo=ppo)
 
-    monkeypatch.setattr(ch04, "train_agent", flaky)
+    monkeypatch.setattr(ch04_train, "train_agent", flaky)  # train_job's module: the facade's name would not reach it
     with pytest.raises(KeyboardInterrupt):
         run_sweep(runs, ch04.sweep_run_one, tmp_path, progress=False)
     assert [p.name for p in tmp_path.glob("*.json")] == [f"{runs[0].run_id}.json"]
     assert not list(tmp_path.glob(".*tmp"))
     calls = []
-    monkeypatch.setattr(ch04, "train_agent", lambda *a, **k: calls.append(a[1]) or real(*a[:4], **k))
+    monkeypatch.setattr(ch04_train, "train_agent", lambda *a, **k: calls.append(a[1]) or real(*a[:4], **k))
     run_sweep(runs, ch04.sweep_run_one, tmp_path, progress=False)
     assert calls == ["C_3_3"]  # only the unfinished run is redone
 
@@ -172,13 +172,15 @@ def test_same_seed_same_result(tmp_path):
 
 def test_training_records_a_validation_curve():
     """PPO agents keep a training curve on validation variations that are not the evaluation ones."""
-    model = ch04.train_agent("CA2", "C_1_3", 0, "smoke")
+    model = ch04.train_agent("CA2", "C_1_3", 0, ch04.CONFIG.smoke)
     hist = model.navlab_eval_history
     steps = [h[0] for h in hist]
     assert steps == sorted(set(steps)) and steps[-1] == model.num_timesteps and len(hist) >= 2
     assert all(0.0 <= h[1] <= 1.0 for h in hist)
     val = set(range(ch04.VALIDATION_SEED, ch04.VALIDATION_SEED + 3000))
     assert not val & set(ch04.eval_seeds("CA2", 200))
+    with pytest.raises(TypeError, match="Ch04Config"):  # leaf functions take the config object, not a budget name
+        ch04.train_agent("CA2", "C_1_3", 0, "smoke")
 
 
 def test_shipping_sweep_saves_agents_curves_and_the_evaluation_cache(tmp_path, monkeypatch):
@@ -187,7 +189,7 @@ def test_shipping_sweep_saves_agents_curves_and_the_evaluation_cache(tmp_path, m
     import navlab.pretrained as store
 
     monkeypatch.setattr(store, "shipped_dir", lambda chapter: tmp_path / "shipped" / chapter)
-    monkeypatch.setattr(ch04, "shipped_dir", lambda chapter: tmp_path / "shipped" / chapter)
+    monkeypatch.setattr(ch04_eval, "shipped_dir", lambda chapter: tmp_path / "shipped" / chapter)  # cache_path's
     monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path / "user"))
     run = ch04.sweep_runs("smoke", [4], {"agents": "C_1_3", "scenarios": "CA2", "replicates": "", "tuned": "0",
                                          "ship": "1"})[0]

@@ -1,5 +1,7 @@
 """ch05 experiment: Table 5 metrics, the λ sweep, claims, reproducibility, training bookkeeping."""
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -112,18 +114,48 @@ def test_tradeoff_distance_picks_the_knee():
 def test_train_runs_resume_and_record(tmp_path, monkeypatch):
     monkeypatch.setenv("NAVLAB_CH05_RUNS", str(tmp_path / "runs"))
     monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path / "pre"))
-    s1 = T.train_seed(0, "smoke", steps=500)
+    smoke = ch05.CONFIG.smoke
+    s1 = T.train_seed(0, dataclasses.replace(smoke, train_steps=500))  # a small config, passed in
     assert s1["steps_done"] == 500 and len(s1["validation"]) == 1
-    s2 = T.train_seed(0, "smoke", steps=1000)
+    s2 = T.train_seed(0, smoke, steps=1000)
     assert s2["steps_done"] == 1000 and s2["resumed_at"] == [500] and len(s2["validation"]) == 2
-    assert T.run_dir(0, "smoke") != T.run_dir(0, "quick")
+    assert T.run_dir(0, smoke) != T.run_dir(0, ch05.CONFIG.quick) == T.run_dir(0, ch05.CONFIG.full) == T.run_dir(0)
+    # a config built by hand never trains in the quick/full run's folder (the shipped agents' run)
+    assert T.run_dir(0, dataclasses.replace(ch05.CONFIG.quick, budget="custom")) != T.run_dir(0, ch05.CONFIG.quick)
     paths = ch05.train("smoke", [0], progress=False)
     from navlab.pretrained import read_record
 
     rec = read_record(paths[0], "user")
     assert rec.budget == "smoke" and rec.algorithm_path == "navlab.agents.sb3.ddpg:TwoRateDDPG"
-    assert rec.extra["steps_reached"] == T.TRAIN_STEPS("smoke") and rec.extra["quality_floor"]["metric"]
+    assert rec.extra["steps_reached"] == ch05.CONFIG.smoke.train_steps and rec.extra["quality_floor"]["metric"]
     assert "navlab train ch05" in rec.command
+
+
+# the values of the per-field config before it became one Ch05Config per budget (issue #20), with the
+# steps that were ch05_train's TRAIN_STEPS / EVAL_EVERY: records and run folders depend on them
+OLD_CONFIG = {
+    "smoke": dict(train_steps=1_500, eval_every=500, seeds=(0,), noise_seeds=2, gains=(0.5, 0.75, 1.5, 3.0),
+                  clf_scale=0.015, clf_tests=2, clf_epochs=2, clf_patience=1, c_grid=(0.01, 1.0),
+                  cnns=("CNN5", "CNN6"), grouped_models=("CNN5", "L2R-LR"), difficulty="medium"),
+    "quick": dict(train_steps=50_000, eval_every=5_000, seeds=(0, 1, 2), noise_seeds=5,
+                  gains=tuple(np.round(np.geomspace(0.25, 8.0, 11), 3)), clf_scale=0.05, clf_tests=2, clf_epochs=8,
+                  clf_patience=3, c_grid=(1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0),
+                  cnns=("CNN1", "CNN3", "CNN5", "CNN6"), grouped_models=("CNN5", "L2R-LR"), difficulty="medium"),
+    "full": dict(train_steps=560_000, eval_every=5_000, seeds=(0, 1, 2), noise_seeds=10,
+                 gains=tuple(np.round(np.geomspace(0.25, 8.0, 16), 3)), clf_scale=1.0, clf_tests=6, clf_epochs=60,
+                 clf_patience=5, c_grid=None, cnns=tuple(f"CNN{i}" for i in range(1, 9)), grouped_models=None,
+                 difficulty="medium"),
+}
+
+
+@pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
+def test_config_values_are_those_of_the_per_field_config(budget):
+    cfg = ch05.CONFIG(budget)
+    got = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "budget"}
+    assert got == OLD_CONFIG[budget] and cfg.budget == budget
+    assert ch05.default_seeds(budget) == list(OLD_CONFIG[budget]["seeds"])
+    assert ch05.as_config(budget) is cfg and ch05.as_config(cfg) is cfg
+    assert dataclasses.replace(cfg, budget="custom") == cfg  # the label is left out of comparisons
 
 
 def test_classifier_table_is_reproducible_and_has_both_splits():

@@ -13,7 +13,7 @@ SHIPPED = [r for r in list_pretrained("ch05", source="shipped")]
 def test_three_seeds_are_shipped_at_the_papers_scale():
     assert sorted(r.seed for r in SHIPPED) == [0, 1, 2], "ship the agents with `navlab train ch05 --budget full --seed 0-2 --ship`"
     # issue #10: full-budget agents (560k steps, ~1 400 episodes) for >= 3 seeds
-    assert all(r.budget == "full" and r.extra["steps_reached"] == T.TRAIN_STEPS("full") for r in SHIPPED)
+    assert all(r.budget == "full" and r.extra["steps_reached"] == ch05.CONFIG.full.train_steps for r in SHIPPED)
     assert all(r.extra["episodes"] >= 1_300 for r in SHIPPED)
 
 
@@ -21,7 +21,7 @@ def test_three_seeds_are_shipped_at_the_papers_scale():
 def test_shipped_agent_loads_runs_and_meets_its_floor(rec):
     assert rec.command.startswith("navlab train ch05") and rec.budget in ("quick", "full")
     assert rec.algorithm_path == "navlab.agents.sb3.ddpg:TwoRateDDPG"
-    assert rec.extra["steps_reached"] >= T.TRAIN_STEPS(rec.budget)
+    assert rec.extra["steps_reached"] >= ch05.CONFIG(rec.budget).train_steps
     model = load_record_model(rec, T.env_params())
     assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)
     val = T.validation_score(model)

@@ -9,16 +9,10 @@ import pytest
 
 from navlab.agents.safersac.fper import FPERReplayBuffer
 from navlab.agents.sb3 import callbacks
-from navlab.budget import PerBudget
-from navlab.experiments import ch06
+from navlab.experiments import ch06, ch06_train
 
-TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(40, 20, 20), random_steps=20, max_steps=30,
+TINY = dataclasses.replace(ch06.CONFIG.smoke, stage_steps=(40, 20, 20), random_steps=20, max_steps=30,
                            net_arch=(16,), batch_size=16, buffer_size=800, eval_episodes=1)
-
-
-@pytest.fixture
-def tiny(monkeypatch):
-    monkeypatch.setattr(ch06, "CONFIG", PerBudget(smoke=TINY, quick=TINY, full=TINY))
 
 
 def _weights(model):
@@ -26,9 +20,9 @@ def _weights(model):
 
 
 @pytest.mark.parametrize("name", ["sac", "td3", "safersac"])
-def test_chunked_training_equals_one_learn_call_per_stage(tiny, tmp_path, name):
-    m1, e1 = ch06.train_agent(name, 0, "smoke")
-    m2, e2 = ch06.train_agent(name, 0, "smoke", run_dir=tmp_path, chunk=15)
+def test_chunked_training_equals_one_learn_call_per_stage(tmp_path, name):
+    m1, e1 = ch06.train_agent(name, 0, TINY)
+    m2, e2 = ch06.train_agent(name, 0, TINY, run_dir=tmp_path, chunk=15)
     w1, w2 = _weights(m1), _weights(m2)
     assert all(np.array_equal(w1[k], w2[k]) for k in w1)
     assert e1["stage_start"] == e2["stage_start"] == [0, 40, 60]
@@ -39,7 +33,7 @@ def test_chunked_training_equals_one_learn_call_per_stage(tiny, tmp_path, name):
     assert not (tmp_path / "latest_replay.pkl").exists()  # deleted once the run is complete
 
 
-def test_a_killed_run_resumes_from_its_last_chunk(tiny, tmp_path, monkeypatch):
+def test_a_killed_run_resumes_from_its_last_chunk(tmp_path, monkeypatch):
     calls = {"n": 0}
 
     class Dies(callbacks.LossRecorder):
@@ -48,13 +42,13 @@ def test_a_killed_run_resumes_from_its_last_chunk(tiny, tmp_path, monkeypatch):
             if calls["n"] == 3:  # the third chunk (steps 30-40) never finishes
                 raise KeyboardInterrupt
 
-    monkeypatch.setattr(ch06, "LossRecorder", Dies)
+    monkeypatch.setattr(ch06_train, "LossRecorder", Dies)
     with pytest.raises(KeyboardInterrupt):
-        ch06.train_agent("safersac", 0, "smoke", run_dir=tmp_path, chunk=15)
+        ch06.train_agent("safersac", 0, TINY, run_dir=tmp_path, chunk=15)
     state = json.loads((tmp_path / "state.json").read_text())
     assert state["steps_done"] == 30 and (tmp_path / "latest_replay.pkl").exists()
-    monkeypatch.setattr(ch06, "LossRecorder", callbacks.LossRecorder)
-    model, extra = ch06.train_agent("safersac", 0, "smoke", run_dir=tmp_path, chunk=15)
+    monkeypatch.setattr(ch06_train, "LossRecorder", callbacks.LossRecorder)
+    model, extra = ch06.train_agent("safersac", 0, TINY, run_dir=tmp_path, chunk=15)
     assert model.num_timesteps == 80 and extra["resumed_at"] == [30]
     assert extra["stage_start"] == [0, 40, 60]
     assert model.learning_starts == 60 + TINY.random_steps  # the last stage's warm-up
@@ -62,16 +56,19 @@ def test_a_killed_run_resumes_from_its_last_chunk(tiny, tmp_path, monkeypatch):
     assert extra["buffer_sizes"]["main"] == 80  # the 30 steps before the kill and the 50 after
 
 
-def test_a_run_folder_of_another_agent_is_refused(tiny, tmp_path):
-    ch06.train_agent("sac", 0, "smoke", run_dir=tmp_path, chunk=40)
+def test_a_run_folder_of_another_agent_is_refused(tmp_path):
+    ch06.train_agent("sac", 0, TINY, run_dir=tmp_path, chunk=40)
     with pytest.raises(ValueError, match="another agent"):
-        ch06.train_agent("td3", 0, "smoke", run_dir=tmp_path, chunk=40)
+        ch06.train_agent("td3", 0, TINY, run_dir=tmp_path, chunk=40)
+    # the identity a run folder checks is the recorded config: a config of other sizes is refused too
+    with pytest.raises(ValueError, match=r"differ: config\)"):
+        ch06.train_agent("sac", 0, dataclasses.replace(TINY, batch_size=8), run_dir=tmp_path, chunk=40)
 
 
-def test_fper_buffer_pickles_once_and_keeps_its_views(tiny, tmp_path):
+def test_fper_buffer_pickles_once_and_keeps_its_views(tmp_path):
     import pickle
 
-    model, _ = ch06.train_agent("safersac", 0, "smoke")
+    model, _ = ch06.train_agent("safersac", 0, TINY)
     buf = model.replay_buffer
     back = pickle.loads(pickle.dumps(buf))
     assert np.shares_memory(back.stores[0].a["obs"], back.observations)

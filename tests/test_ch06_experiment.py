@@ -7,11 +7,10 @@ import pandas as pd
 import pytest
 
 from navlab import pretrained
-from navlab.budget import PerBudget
 from navlab.claims import CLAIM_COLUMNS, HOLDS
 from navlab.experiments import ch06
 
-TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(60, 20, 20), random_steps=20, max_steps=40,
+TINY = dataclasses.replace(ch06.CONFIG.smoke, stage_steps=(60, 20, 20), random_steps=20, max_steps=40,
                            net_arch=(16,), batch_size=16, buffer_size=800, eval_episodes=1)
 
 
@@ -19,12 +18,11 @@ TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(60, 20, 20), rando
 def tiny(monkeypatch, tmp_path):
     monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path / "user"))
     monkeypatch.setattr(pretrained, "shipped_dir", lambda chapter: tmp_path / "shipped" / chapter)
-    monkeypatch.setattr(ch06, "CONFIG", PerBudget(smoke=TINY, quick=TINY, full=TINY))
     return tmp_path
 
 
 def test_without_agents_every_claim_is_undetermined(tiny):
-    res = ch06.run("smoke", [0], progress=False, train_missing=False)
+    res = ch06.run("smoke", [0], progress=False, train_missing=False, cfg=TINY)
     assert list(res.claims.columns) == list(CLAIM_COLUMNS)
     assert set(res.claims["holds"]) == {"undetermined"}
     assert "navlab train ch06" in res.claims["evidence"].iloc[0]
@@ -36,7 +34,7 @@ def test_without_agents_every_claim_is_undetermined(tiny):
 
 @pytest.mark.slow
 def test_run_trains_evaluates_and_judges(tiny):
-    res = ch06.run("smoke", [0], progress=False, train_missing=True, sweep_dir=tiny / "sweep")
+    res = ch06.run("smoke", [0], progress=False, train_missing=True, sweep_dir=tiny / "sweep", cfg=TINY)
     assert set(res.claims["holds"]) <= set(HOLDS) and len(res.claims) == 5
     t1 = res.tables["table1_vs_paper"]
     ours = t1.dropna(subset=["episodes"])
@@ -54,15 +52,15 @@ def test_run_trains_evaluates_and_judges(tiny):
     assert r.algorithm_path == "navlab.agents.safersac.algorithm:SaferSAC" and r.extra["actor_loss"]
     assert "quality_floor" in r.extra and r.extra["stage_start"] == [0, 60, 80]
     # a second run loads the stored agents and gives the same tables
-    again = ch06.run("smoke", [0], progress=False, train_missing=False, sweep_dir=tiny / "sweep2")
+    again = ch06.run("smoke", [0], progress=False, train_missing=False, sweep_dir=tiny / "sweep2", cfg=TINY)
     pd.testing.assert_frame_equal(res.tables["table1_vs_paper"], again.tables["table1_vs_paper"])
     pd.testing.assert_frame_equal(res.tables["table3_vs_paper"], again.tables["table3_vs_paper"])
 
 
 def test_train_is_resumable(tiny):
-    paths = ch06.train("smoke", [0], progress=False, agents=["td3"])
+    paths = ch06.train("smoke", [0], progress=False, agents=["td3"], cfg=TINY)
     mtime = paths[0].stat().st_mtime_ns
-    again = ch06.train("smoke", [0], progress=False, agents=["td3"])
+    again = ch06.train("smoke", [0], progress=False, agents=["td3"], cfg=TINY)
     assert again[0] == paths[0] and again[0].stat().st_mtime_ns == mtime  # kept, not retrained
 
 

@@ -22,7 +22,7 @@ def test_shipped_agent_loads_and_flies_one_task(rec):
     name = ch06.agent_key(rec.name)
     spec, cfg = ch06.AGENTS[name], ch06.CONFIG(rec.budget)
     model = pretrained.load_record_model(rec, ch06.recorded_env_params(spec, cfg))
-    ep = ch06.evaluate(model, name, "map2", 1, rec.budget)
+    ep = ch06.evaluate(model, name, "map2", 1, cfg)
     assert ep["outcome"].iloc[0] in OUTCOMES and ep["path"].iloc[0] > 0
 
 

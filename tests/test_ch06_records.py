@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from navlab import pretrained
-from navlab.budget import PerBudget
-from navlab.experiments import ch06
+from navlab.experiments import ch06, ch06_train
 
 
 def _extra(n_updates=5000, n_episodes=150, seed=0):
@@ -67,7 +66,7 @@ def test_shipped_table1_methods_have_three_seeds():
     assert {ch06.file_name(n, s, "quick") for n in ch06.TABLE1_AGENTS for s in (0, 1, 2)} <= names
 
 
-TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(40, 20, 20), random_steps=20, max_steps=30,
+TINY = dataclasses.replace(ch06.CONFIG.smoke, stage_steps=(40, 20, 20), random_steps=20, max_steps=30,
                            net_arch=(16,), batch_size=16, buffer_size=800, eval_episodes=1)
 
 
@@ -75,19 +74,18 @@ TINY = dataclasses.replace(ch06.CONFIG("smoke"), stage_steps=(40, 20, 20), rando
 def tiny(monkeypatch, tmp_path):
     monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path / "user"))
     monkeypatch.setattr(pretrained, "shipped_dir", lambda chapter: tmp_path / "shipped" / chapter)
-    monkeypatch.setattr(ch06, "CONFIG", PerBudget(smoke=TINY, quick=TINY, full=TINY))
     return tmp_path
 
 
 def test_ship_reuses_the_user_agent_instead_of_training(tiny, monkeypatch):
-    [user] = ch06.train("smoke", [0], progress=False, agents=["td3"])
+    [user] = ch06.train("smoke", [0], progress=False, agents=["td3"], cfg=TINY)
     rec_user = pretrained.read_record(user, "user")
 
     def no_training(*a, **k):
         raise AssertionError("ship=True retrained an agent the user folder already holds")
-    monkeypatch.setattr(ch06, "train_agent", no_training)
+    monkeypatch.setattr(ch06_train, "train_agent", no_training)
     [shipped] = ch06.train("smoke", [0], progress=False, agents=["td3"], ship=True,
-                           command="navlab train ch06 --budget smoke --seed 0 --ship")
+                           command="navlab train ch06 --budget smoke --seed 0 --ship", cfg=TINY)
     assert shipped.parent == tiny / "shipped" / "ch06"
     rec = pretrained.read_record(shipped, "shipped")
     assert rec.command == rec_user.command and rec.env_params == rec_user.env_params and rec.budget == "smoke"
@@ -104,11 +102,11 @@ def test_ship_reuses_the_user_agent_instead_of_training(tiny, monkeypatch):
     for f in (shipped, shipped.with_suffix(".json")):
         f.unlink()
     with pytest.raises(AssertionError, match="retrained"):
-        ch06.train("smoke", [0], progress=False, agents=["td3"], ship=True)
+        ch06.train("smoke", [0], progress=False, agents=["td3"], ship=True, cfg=TINY)
 
 
 def test_compact_records_rewrites_json_only(tiny):
-    [zip_path] = ch06.train("smoke", [0], progress=False, agents=["sac"])
+    [zip_path] = ch06.train("smoke", [0], progress=False, agents=["sac"], cfg=TINY)
     js = zip_path.with_suffix(".json")
     meta = json.loads(js.read_text())
     full = [[500 + i, float(np.sin(i))] for i in range(3000)]

@@ -36,8 +36,9 @@ def test_octile_check_accepts_the_overhead_and_rejects_plausible_mistakes(start)
     for why, answer in wrong.items():
         if math.isfinite(answer):  # the mistake really gives another number here, else the test proves nothing
             assert abs(answer - right) > ex.OCTILE_TOLERANCE_M, why
-        with pytest.raises(AssertionError):
+        with pytest.raises(AssertionError) as err:
             ex.check_octile_overhead(answer, start)
+        assert not any(f.format(right) in str(err.value) for f in ("{:.1f}", "{:.2f}", "{:g}")), why  # no answer shown
 
 
 def test_octile_length_by_hand():
@@ -66,8 +67,9 @@ def test_nlos_check_accepts_eq1_and_rejects_plausible_mistakes():
     }
     for why, answer in wrong.items():
         assert abs(answer - right) > ex.NLOS_TOLERANCE_DB, why
-        with pytest.raises(AssertionError, match="not quite"):
+        with pytest.raises(AssertionError, match="not quite") as err:
             ex.check_nlos_drop(answer)
+        assert not any(f.format(right) in str(err.value) for f in ("{:.1f}", "{:.2f}", "{:g}")), why  # no answer shown
     assert ex.check_nlos_drop(None) == ex.check_octile_overhead(None) == ex.NOT_ATTEMPTED
 
 
@@ -123,8 +125,13 @@ def test_broken_line_check_needs_the_parts_not_only_the_total(start):
         "the broken line's length as the overhead": (diag, straight, diag + straight),
     }
     for why, answer in wrong.items():
-        with pytest.raises(AssertionError):
+        with pytest.raises(AssertionError) as err:
             ex.check_broken_line(answer, start)
+        msg = str(err.value)
+        for x in answer:  # the student's own number may be echoed; the right parts may not
+            msg = msg.replace(f"is not {x:g} m", "")
+        for w in (diag, straight, over):
+            assert not any(f.format(w) in msg for f in ("{:.1f}", "{:.2f}", "{:g}")), (why, msg)
     with pytest.raises(AssertionError, match="three numbers"):
         ex.check_broken_line(over, start)
     assert ex.check_broken_line(None) == ex.NOT_ATTEMPTED
@@ -176,8 +183,9 @@ def test_dqn_check_accepts_the_td_loss_and_rejects_plausible_mistakes(dqn_batch)
             ex.check_dqn_td_loss(fn, b)
         # the message must not hand over SB3's loss (a student could paste it back)
         assert f"{b.sb3_loss:.5f}" not in str(err.value) and f"{b.sb3_loss:.4f}" not in str(err.value), why
+    big = 10.0 * b.sb3_loss + 1.0  # a constant (reading .sb3_loss inside the answer is refused)
     with pytest.raises(AssertionError, match="too high") as err:
-        ex.check_dqn_td_loss(lambda bb: 10.0 * b.sb3_loss + 1.0, b)
+        ex.check_dqn_td_loss(lambda bb: big, b)
     assert f"{b.sb3_loss:.5f}" not in str(err.value)
 
 
@@ -209,12 +217,52 @@ def test_a2c_rollout_has_episode_ends(a2c_batch):
 def test_a2c_advantage_check_accepts_n_step_returns_and_rejects_mistakes(a2c_batch):
     assert "correct" in ex.check_a2c_advantages(_adv, a2c_batch)
     assert ex.check_a2c_advantages(lambda *a: None, a2c_batch) == ex.NOT_ATTEMPTED
-    for mistake in ({"cut": False}, {"bootstrap": False}, {"baseline": False}):
-        with pytest.raises(AssertionError, match="expected"):
-            ex.check_a2c_advantages(lambda *a, m=mistake: _adv(*a, **m), a2c_batch)
+    wrong = [lambda *a, m=m: _adv(*a, **m) for m in ({"cut": False}, {"bootstrap": False}, {"baseline": False})]
     # ignoring last_dones: the bootstrap after an ended episode
-    with pytest.raises(AssertionError, match="expected"):
-        ex.check_a2c_advantages(lambda r, v, st, lv, ld, g: _adv(r, v, st, lv, np.zeros_like(ld), g), a2c_batch)
+    wrong.append(lambda r, v, st, lv, ld, g: _adv(r, v, st, lv, np.zeros_like(ld), g))
+    for fn in wrong:
+        with pytest.raises(AssertionError, match="entries differ") as err:
+            ex.check_a2c_advantages(fn, a2c_batch)
+        _assert_no_reference_entry(str(err.value), a2c_batch)
+
+
+def _assert_no_reference_entry(message, batch, seed=0):
+    """A wrong advantage is located (case, step, env) but SB3's value there is not in the message."""
+    import re
+
+    from navlab.agents.sb3.reference import sb3_gae
+    from navlab.exercises.checks import random_rollouts
+
+    m = re.search(r"case (\d+) .*step (\d+), env (\d+)", message)
+    assert m, message
+    i, t, e = map(int, m.groups())
+    cases = [(batch.rewards, batch.values, batch.episode_starts, batch.last_values, batch.last_dones, batch.gamma, 1.0)]
+    r, v, st, lv, ld, g, lam = (cases + random_rollouts(seed, ex.ADVANTAGE_SHAPES))[i]
+    want = float(sb3_gae(r, v, st, lv, ld, g, lam)[0][t, e])
+    for fmt in ("{:.4f}", "{:.3f}", "{:.2f}", "{:.5g}"):
+        assert fmt.format(want) not in message, (fmt, message)
+
+
+def test_a2c_checks_refuse_the_kits_own_computation(a2c_batch, dqn_batch):
+    """The kit's reference (or SB3), or the batch's SB3 numbers, passed as the answer are refused before grading."""
+    from navlab.agents.sb3.reference import sb3_gae
+
+    for fn in (lambda r, v, st, lv, ld, g: sb3_gae(r, v, st, lv, ld, g, 1.0)[0],
+               lambda *a, f=sb3_gae: f(*a, 1.0)[0]):
+        with pytest.raises(AssertionError, match="your own code"):
+            ex.check_a2c_advantages(fn, a2c_batch)
+    w = a2c_batch.sb3_losses
+    for fn in (lambda *a: (a2c_batch.sb3_losses["policy_loss"], a2c_batch.sb3_losses["value_loss"],
+                           a2c_batch.sb3_losses["entropy_loss"]),
+               lambda *a: tuple(w.values()) and ex.check_a2c_losses):
+        with pytest.raises(AssertionError, match="your own code"):
+            ex.check_a2c_losses(fn, a2c_batch)
+    with pytest.raises(AssertionError, match="your own code"):
+        ex.check_dqn_td_loss(lambda bb: bb.sb3_loss, dqn_batch)
+    import navlab.agents.sb3.reference as kit
+
+    with pytest.raises(AssertionError, match="your own code"):
+        ex.check_dqn_td_loss(lambda bb: kit.sb3_gae, dqn_batch)
 
 
 def test_a2c_loss_check_accepts_sb3s_losses_and_rejects_mistakes(a2c_batch):
@@ -228,9 +276,12 @@ def test_a2c_loss_check_accepts_sb3s_losses_and_rejects_mistakes(a2c_batch):
         "value_loss": lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), np.abs(ret - v).mean(), -ent.mean()),
         "entropy_loss": lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), ((ret - v) ** 2).mean(), ent.mean()),
     }
+    ref = [fmt.format(v) for v in a2c_batch.sb3_losses.values() for fmt in ("{:.5f}", "{:.4f}", "{:.3f}", "{:.5g}")]
     for name, fn in wrong.items():
-        with pytest.raises(AssertionError, match=name):
+        with pytest.raises(AssertionError, match=name) as err:
             ex.check_a2c_losses(fn, a2c_batch)
+        # SB3's losses are not handed over (a student could paste them back)
+        assert not [r for r in ref if r in str(err.value)], str(err.value)
     # the value loss against V of the *next* state is another classic slip
     with pytest.raises(AssertionError, match="value_loss"):
         ex.check_a2c_losses(lambda adv, ret, v, logp, ent: (-(adv * logp).mean(), ((ret - np.roll(v, -1, 0)) ** 2).mean(),

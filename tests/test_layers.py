@@ -9,11 +9,17 @@ included) is parsed with ``ast`` and must point at its own layer or one below.
     2 algorithms  agents, vision                  envs, core
     1 simulators  envs                            core
     0 core        budget, seeding, paths, ...     nothing of navlab above it
+
+A second rule cuts across the layers: no module of chapter NN imports a module of chapter MM (the
+chapter of a module is the ``chNN`` of its file or package name: ``experiments/ch05_train.py`` and
+``envs/aero/ch06.py`` belong to chapters 05 and 06; ``envs/aero/forest.py`` to none). What two chapters
+share moves down into a chapter-neutral module.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -22,7 +28,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "navlab"
 
 CORE = {"navlab", "navlab.budget", "navlab.seeding", "navlab.paths", "navlab.papers", "navlab.pretrained",
-        "navlab.metrics", "navlab.sweep", "navlab.claims", "navlab.fileio"}
+        "navlab.metrics", "navlab.sweep", "navlab.claims", "navlab.fileio", "navlab.evalcache"}
 #: top-level part of navlab -> layer name
 LAYER_OF = {
     **{name: "core" for name in CORE},
@@ -109,6 +115,37 @@ def violations(paths: list[Path], forbidden_for: dict[str, set[str]] | None = No
     return bad
 
 
+CHAPTER_PART = re.compile(r"^ch(\d{2})(?:_|$)")
+
+
+def chapter_of(module: str) -> str | None:
+    """The chapter (``"04"``) of a dotted navlab module name, from its first ``chNN`` / ``chNN_*`` part after
+    ``navlab``; ``None`` for a chapter-neutral module (``navlab.envs.aero.forest``, ``navlab.experiments``)."""
+    for part in module.split(".")[1:]:
+        m = CHAPTER_PART.match(part)
+        if m:
+            return m.group(1)
+    return None
+
+
+def chapter_violations(sources: list[tuple[str, str, bool]]) -> list[str]:
+    """Every import of another chapter's module, as ``module:line imports target (chapter MM)``.
+
+    ``sources``: ``(module name, source text, is_package)``. ``from navlab.experiments import ch04`` counts
+    (its target ``navlab.experiments.ch04`` is chapter 04's); a chapter-neutral module may import any chapter.
+    """
+    bad = []
+    for mod, source, is_pkg in sources:
+        own = chapter_of(mod)
+        if own is None:
+            continue
+        for line, target in navlab_imports(source, mod, is_pkg):
+            other = chapter_of(target)
+            if other is not None and other != own:
+                bad.append(f"{mod}:{line} (chapter {own}) imports {target} (chapter {other})")
+    return sorted(set(bad))
+
+
 def test_every_module_has_a_layer():
     unknown = [module_name(p) for p in all_modules() if layer_of(module_name(p)) is None]
     assert not unknown, (f"modules no layer claims (add them to LAYER_OF in tests/test_layers.py and to "
@@ -144,6 +181,16 @@ def test_experiments_never_import_widgets_or_course():
     assert paths and not bad, "\n".join(bad)
 
 
+def test_no_chapter_imports_another_chapter():
+    """shared/architecture.md: chapter NN never imports chapter MM (``exercises/ch03`` reading ``experiments/ch04``
+    ties one chapter's exercises to another's study); what they share belongs in a chapter-neutral module."""
+    paths = all_modules()
+    sources = [(module_name(p), p.read_text(), p.name == "__init__.py") for p in paths]
+    assert sum(chapter_of(m) is not None for m, _, _ in sources) >= 20  # the walk really found the chapter modules
+    bad = chapter_violations(sources)
+    assert not bad, "a chapter imports another chapter's module:\n" + "\n".join(bad)
+
+
 # ------------------------------------------------------------------- the checker itself can fail
 @pytest.mark.parametrize("module, source, expected", [
     ("navlab.envs.toy", "from navlab.plotting.ch01 import plot_grid\n", "navlab.plotting.ch01"),
@@ -167,3 +214,34 @@ def test_checker_accepts_allowed_imports():
     src = "from navlab.envs.radio import Scene\nfrom navlab import paths\nimport numpy\n"
     targets = [t for _, t in navlab_imports(src, "navlab.plotting.toy", False)]
     assert {layer_of(t) for t in targets} - {None} <= ALLOWED["figures"]
+
+
+@pytest.mark.parametrize("module, source", [
+    ("navlab.exercises.ch03", "from navlab.experiments.ch04 import sb3_gae\n"),
+    ("navlab.exercises.ch03", "def check():\n    from navlab.experiments import ch04\n    return ch04.sb3_gae\n"),
+    ("navlab.widgets.ch02", "import navlab.experiments.ch06 as E\n"),
+    ("navlab.experiments.ch05_train", "from .ch04 import PPOBatch\n"),
+    ("navlab.experiments.ch06", "if TYPE_CHECKING:\n    from navlab.plotting.ch02 import training_curves\n"),
+])
+def test_chapter_rule_catches_an_import_of_another_chapter(module, source):
+    [flagged] = {v.split(" imports ")[0] for v in chapter_violations([(module, source, False)])}
+    assert flagged.startswith(module + ":")
+
+
+@pytest.mark.parametrize("module, source", [
+    ("navlab.experiments.ch06", "from navlab.experiments.ch06_train import train_agent\n"),  # its own helpers
+    ("navlab.experiments.ch06", "from navlab.envs.aero.ch06 import CURRICULUM\n"),  # its own env, a layer below
+    ("navlab.widgets.ch02", "from navlab.experiments import ch02\nfrom navlab.envs.aero import World\n"),
+    ("navlab.experiments", "from navlab.experiments import ch04, ch05\n"),  # chapter-neutral: the registry
+    ("navlab.exercises.ch03", "from navlab.agents.sb3 import internals\n"),
+])
+def test_chapter_rule_accepts_own_chapter_and_neutral_imports(module, source):
+    assert chapter_violations([(module, source, False)]) == []
+
+
+def test_chapter_of_reads_file_and_package_names():
+    assert chapter_of("navlab.experiments.ch05_train") == "05"
+    assert chapter_of("navlab.envs.aero.ch06") == "06"
+    assert chapter_of("navlab.experiments.ch04.cache") == "04"
+    assert chapter_of("navlab.envs.aero.forest") is None and chapter_of("navlab.experiments") is None
+    assert chapter_of("navlab.agents.sb3.chunked") is None  # "ch" followed by letters is no chapter

@@ -4,7 +4,7 @@ import pytest
 from navlab.agents.classical import bfs_shortest_path
 from navlab.agents.tabular import TabularConfig, episodes_to_convergence, greedy_path, q_learning, sarsa
 from navlab.envs import GridWorld
-from navlab.experiments.ch01 import SETUPS, cliff_rows_used, train_one
+from navlab.experiments.ch01 import CONFIG, SETUPS, cliff_rows_used, train_one
 
 OPEN = "S.......\n........\n........\n.......G\n"
 
@@ -39,8 +39,8 @@ def test_same_seed_same_q_table(algo):
 def test_cliff_world_sarsa_takes_the_safe_path_q_learning_the_edge():
     """The chapter's own parameters (SETUPS['cliff_world']) at the quick budget, three seeds."""
     for seed in range(3):
-        env, ql = train_one(SETUPS["cliff_world"], "q_learning", seed, "quick")
-        _, sa = train_one(SETUPS["cliff_world"], "sarsa", seed, "quick")
+        env, ql = train_one(SETUPS["cliff_world"], "q_learning", seed, CONFIG.quick)
+        _, sa = train_one(SETUPS["cliff_world"], "sarsa", seed, CONFIG.quick)
         q_path, s_path = ql.greedy_path(env), sa.greedy_path(env)
         assert q_path[-1] == env.goal and s_path[-1] == env.goal
         edge_row = env.start[0] - 1  # the row beside the cliff

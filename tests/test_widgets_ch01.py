@@ -3,8 +3,8 @@ import math
 import pytest
 
 from navlab.agents.classical import bfs_shortest_path
-from navlab.experiments.ch01 import cliff_side_cells
-from navlab.widgets.ch01 import PANEL_EPISODES, panel, train_both
+from navlab.experiments.ch01 import CONFIG, cliff_side_cells
+from navlab.widgets.ch01 import panel, train_both
 
 
 def test_train_both_returns_both_paths_and_a_figure():
@@ -45,7 +45,7 @@ def test_panel_button_runs_the_callback():
     run = ui.train()
     assert run.env.name == "cliff_world"
     assert set(run.results) == {"q_learning", "sarsa"}
-    assert len(run.results["sarsa"].history) == PANEL_EPISODES("smoke")  # the panel's episodes slider
+    assert len(run.results["sarsa"].history) == CONFIG.smoke.panel_episodes  # the panel's episodes slider
 
 
 def test_epsilon_values_feel_it_first():

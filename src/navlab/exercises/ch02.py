@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from navlab.agents.sb3.internals import replay_samples
 from navlab.envs.aero import UltrasonicFilter
 from navlab.envs.aero.forest_flight import angles_corrected
 from navlab.experiments import ch02
@@ -47,9 +48,10 @@ def loss_exercise_batch(seed: int = 0, timesteps: int = 400, batch_size: int = 3
     from navlab.seeding import seed_everything
 
     seed_everything(seed)
-    env = ch02.make_env("smoke")
+    cfg = ch02.CONFIG.smoke  # a tiny DQN whatever the notebook's budget: the exercise needs a batch, not an agent
+    env = ch02.make_env(cfg)
     env.reset(seed=seed)
-    model = ch02.build_model(env, "smoke", seed)
+    model = ch02.build_model(env, cfg, seed)
     model.learn(timesteps)
     buf = model.replay_buffer
     n = buf.size()
@@ -57,7 +59,7 @@ def loss_exercise_batch(seed: int = 0, timesteps: int = 400, batch_size: int = 3
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, n, size=batch_size)
     idx[: min(2, len(dones))] = dones[:2]
-    batch = buf._get_samples(idx, env=None)
+    batch = replay_samples(buf, idx)  # given rows, raw (SB3 has no public call for them)
     with torch.no_grad():
         q = model.q_net(batch.observations).numpy()
         qn = model.q_net_target(batch.next_observations).numpy()

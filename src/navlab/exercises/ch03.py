@@ -27,6 +27,7 @@ import numpy as np
 
 from navlab.envs.connectivity_city import GOAL, START_POINTS, default_scene
 from navlab.envs.radio import BaseStation, Building, RadioParams, Scene, sinr_db
+from navlab.exercises.checks import as_float, check_advantages, close, direction, random_rollouts, reject_kit_answer
 
 NOT_ATTEMPTED = "not attempted yet: fill in the cell above and run this check again"
 
@@ -172,7 +173,7 @@ LOSS_RTOL = 1e-4
 
 
 def _close(got: float, want: float) -> bool:
-    return bool(np.isfinite(got) and abs(got - want) <= LOSS_RTOL * max(abs(want), 1e-6))
+    return close(got, want, LOSS_RTOL)
 
 
 def _huber(x: np.ndarray) -> np.ndarray:
@@ -185,7 +186,9 @@ def check_dqn_td_loss(student_fn, batch=None) -> str:
     :class:`navlab.experiments.ch03.DQNBatch`): the mean Huber loss between Q(s, a) of the online
     net and the TD target ``r + γ (1 − done) max_a' Q_target(s', a')`` of the *target* net. Compared
     with the loss SB3's ``DQN.train`` computed on the same batch (relative :data:`LOSS_RTOL`); a
-    wrong answer that matches a common mistake is named."""
+    wrong answer that matches a common mistake is named, SB3's number never shown; the kit's code (or a
+    read of ``batch.sb3_loss``) is refused as an answer."""
+    reject_kit_answer(student_fn, "dqn_td_loss")
     if batch is None:
         from navlab.experiments.ch03 import dqn_fixed_batch
 
@@ -193,7 +196,7 @@ def check_dqn_td_loss(student_fn, batch=None) -> str:
     got = student_fn(batch)
     if got is None:
         return NOT_ATTEMPTED
-    got = float(got)
+    got = as_float(got, "the loss")
     want = batch.sb3_loss
     if _close(got, want):
         return f"correct: {got:.5f}, SB3's DQN.train computed {want:.5f} on the same batch"
@@ -209,58 +212,40 @@ def check_dqn_td_loss(student_fn, batch=None) -> str:
     }
     named = [why for why, v in mistakes.items() if _close(got, float(v))]
     # SB3's number is not printed: it would hand the answer to a student who only prints it back
-    direction = "too high" if got > want else "too low"
-    ratio = got / want if want else float("inf")
-    size = "by a factor of %.1f" % ratio if ratio > 2 or 0 < ratio < 0.5 else "by less than a factor of 2"
-    raise AssertionError(f"your loss {got:.5f} is {direction} ({size}) compared with SB3's on the same batch"
+    raise AssertionError(f"your loss {got:.5f} is {direction(got, want)} compared with SB3's on the same batch"
                          + (f": looks like {named[0]}" if named else
                             "; check the TD target (target net, (1 − done)) and the Huber loss, averaged over the batch"))
 
 
 # --------------------------------------------------------------------------- exercise 5: A2C
-def _advantage_cases(seed: int):
-    """Random rollouts (T × n_envs) with episode starts and final dones, λ = 1 (A2C's n-step returns)."""
-    rng = np.random.default_rng(seed)
-    for T, n in ((5, 8), (16, 3), (7, 1)):
-        starts = (rng.random((T, n)) < 0.25).astype(np.float32)
-        starts[0] = 1.0
-        yield (rng.normal(size=(T, n)).astype(np.float32), rng.normal(size=(T, n)).astype(np.float32), starts,
-               rng.normal(size=n).astype(np.float32), (rng.random(n) < 0.5).astype(np.float32),
-               float(rng.uniform(0.8, 0.99)))
+#: Exercise 5a's random rollouts: (T, n_envs, λ = 1: A2C's n-step returns) each
+ADVANTAGE_SHAPES = ((5, 8, 1.0), (16, 3, 1.0), (7, 1, 1.0))
 
 
 def check_a2c_advantages(student_fn, batch=None, seed: int = 0) -> str:
     """Exercise 5a: ``student_fn(rewards, values, episode_starts, last_values, last_dones, gamma)``
     returns A2C's advantages (T, n_envs): the n-step return bootstrapped from V after the rollout
     (or cut where an episode ends) minus V(s_t). Compared with SB3's ``RolloutBuffer`` (λ = 1, as the
-    chapter's A2C) on the rollout ``batch`` of the chapter's A2C and on random rollouts."""
-    from navlab.experiments.ch04 import sb3_gae
-
-    cases = list(_advantage_cases(seed))
+    chapter's A2C) on the rollout ``batch`` of the chapter's A2C and on random rollouts, by the shared
+    :func:`navlab.exercises.checks.check_advantages` (SB3's values never shown; the kit's code refused)."""
+    cases = random_rollouts(seed, ADVANTAGE_SHAPES)
     if batch is not None:
-        cases.insert(0, (batch.rewards, batch.values, batch.episode_starts, batch.last_values, batch.last_dones, batch.gamma))
-    for i, (r, v, st, lv, ld, g) in enumerate(cases):
-        got = student_fn(r.copy(), v.copy(), st.copy(), lv.copy(), ld.copy(), g)
-        if got is None:
-            return NOT_ATTEMPTED
-        want, _ = sb3_gae(r, v, st, lv, ld, g, 1.0)
-        got = np.asarray(got, dtype=float)
-        assert got.shape == want.shape, f"case {i}: expected shape {want.shape}, got {got.shape}"
-        bad = np.argwhere(~np.isclose(got, want, rtol=1e-4, atol=1e-5))
-        if len(bad):
-            t, e = bad[0]
-            raise AssertionError(
-                f"case {i} (T={r.shape[0]}, {r.shape[1]} envs, γ={g:.3f}): step {t}, env {e}: expected {want[t, e]:.4f}, "
-                f"got {got[t, e]:.4f} ({len(bad)} entries differ). Hints: go backwards from the last step; the return "
-                "after the last step is V(last) unless that step ended its episode; episode_starts[t + 1] = 1 means "
-                "step t ended one (nothing from t + 1 on belongs to it); the advantage is the return minus V(s_t).")
-    return f"correct on {len(cases)} rollouts (SB3's RolloutBuffer, λ = 1)"
+        cases.insert(0, (batch.rewards, batch.values, batch.episode_starts, batch.last_values, batch.last_dones,
+                         batch.gamma, 1.0))
+    return check_advantages(
+        student_fn, cases, pass_lambda=False, label="SB3's RolloutBuffer, λ = 1", not_answered=NOT_ATTEMPTED,
+        hint="go backwards from the last step; the return after the last step is V(last) unless that step ended its "
+             "episode; episode_starts[t + 1] = 1 means step t ended one (nothing from t + 1 on belongs to it); the "
+             "advantage is the return minus V(s_t).")
 
 
 def check_a2c_losses(student_fn, batch=None) -> str:
     """Exercise 5b: ``student_fn(advantages, returns, values, log_prob, entropy)`` returns
     ``(policy_loss, value_loss, entropy_loss)`` of A2C: −mean(A·log π(a|s)), mean((R − V)²) and
-    −mean(entropy). Compared with what SB3's ``A2C.train`` logged on the same rollout."""
+    −mean(entropy). Compared with what SB3's ``A2C.train`` logged on the same rollout (relative
+    :data:`LOSS_RTOL`); a wrong loss is named with its direction, never SB3's number; the kit's code (or a
+    read of ``batch.sb3_losses``) is refused as an answer."""
+    reject_kit_answer(student_fn, "a2c_losses")
     if batch is None:
         from navlab.experiments.ch03 import a2c_fixed_rollout
 
@@ -277,6 +262,8 @@ def check_a2c_losses(student_fn, batch=None) -> str:
     for name, value, hint in (("policy_loss", pl, "minimise −A·log π: a positive advantage should raise log π"),
                               ("value_loss", vl, "the critic regresses V(s_t) on the return: squared error, mean"),
                               ("entropy_loss", el, "SB3 minimises −entropy (a bonus for exploring)")):
-        assert _close(value, w[name]), f"{name}: yours {value:.5f}, SB3's {w[name]:.5f}. Hint: {hint}."
+        # SB3's number is not printed: a student could paste it back as a constant
+        assert _close(value, w[name]), (f"{name}: yours {value:.5f} is {direction(value, w[name])} compared with "
+                                        f"SB3's. Hint: {hint}.")
     return ("correct: policy {policy_loss:.4f}, value {value_loss:.4f}, entropy {entropy_loss:.4f} "
             "(SB3's A2C.train on the same rollout)").format(**w)

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from navlab.envs.usv import RewardConfig, RewardConfigError, USVParams, reward_terms, scenario_config
+from navlab.exercises.checks import as_float, check_advantages, close, direction, random_rollouts, reject_kit_answer
 
 #: Exercise 1 accepts a γ_OA within this fraction of the exact value (0.075 for 0.0753 passes).
 BALANCE_RTOL = 0.01
@@ -54,27 +55,40 @@ def check_penalty_balance(gamma_oa_answer: float | None, distance: float = 20.0,
 
 
 # --------------------------------------------------------------------------- exercise 2
-def check_ca1_choice(name: str | None, summary: pd.DataFrame, threshold: float = 90.0) -> str:
-    """Exercise 2: a Table 1 agent whose measured CA1 success rate is at least ``threshold`` percent
-    *with its Wilson 95 % interval* (:func:`navlab.claims.rate_at_least`), so that a rate that is
-    high by luck over a handful of episodes does not pass. ``summary`` is
-    :func:`navlab.experiments.ch04.summarise` (``target_reached`` in percent and ``episodes`` per
-    seed); the successes are pooled over the agent's seeds."""
-    from navlab.claims import fmt_rate, rate_at_least
+def check_ca1_choice(name: str | None, summary: pd.DataFrame) -> str:
+    """Notebook 04's "choosing weights" exercise: the Table 1 agent (``C_i_j``) whose pooled CA1 success
+    rate has the highest lower end of its Wilson 95 % interval (:func:`navlab.claims.wilson_interval`);
+    an agent tied with it passes too. ``summary`` is :func:`navlab.experiments.ch04.summarise`
+    (``target_reached`` in percent and ``episodes`` per seed); the successes are pooled over each agent's
+    seeds, and rows of other agents (D1/D2) are not candidates.
+
+    Why the lower end and not a fixed level: the exercise once asked for an interval wholly above 90 %,
+    which no agent of the quick set reaches (docs/ch04.md: the best, C_1_3, is 84.5 % [81.4, 87.2] over 600
+    episodes), so it could not be passed at the classroom budget. The lower end is the rate one can vouch
+    for at 95 % confidence: it ranks a reliably good agent above one that is high by luck over a few
+    episodes. A wrong answer is told its own interval, never which agent is best."""
+    import re
+
+    from navlab.claims import fmt_rate, wilson_interval
 
     if name is None:
         return "not answered yet: set MY_CA1_CHOICE to a name like 'C_1_2'"
-    rows = summary[summary["name"] == name]
-    assert len(rows), f"{name!r} is not in the evaluated table; pick one of {list(summary['name'].unique())}"
-    if "episodes" not in rows:
+    if "episodes" not in summary:
         raise ValueError("summary needs an 'episodes' column (navlab.experiments.ch04.summarise has one)")
-    n = int(rows["episodes"].sum())
-    k = int(round(float((rows["target_reached"] / 100.0 * rows["episodes"]).sum())))
-    d = rate_at_least(k, n, threshold / 100.0, name=f"{name}'s CA1 success")
-    assert d.holds == "yes", (
-        f"{name} reached the target in {fmt_rate(k, n)} of our episodes: the interval does not lie above "
-        f"{threshold:g} % ({d.evidence})")
-    return f"correct: {name} reached the target in {fmt_rate(k, n)} of our CA1 episodes, above {threshold:g} %"
+    assert (summary["name"] == name).any(), f"{name!r} is not in the evaluated table; pick one of {list(summary['name'].unique())}"
+    assert re.fullmatch(r"C_\d_\d", str(name)), f"{name!r} is not a Table 1 agent (C_i_j): the D1/D2 rows are not candidates"
+    grid = summary[summary["name"].astype(str).str.fullmatch(r"C_\d_\d")]
+    n = grid.groupby("name")["episodes"].sum().astype(int)
+    k = (grid["target_reached"] / 100.0 * grid["episodes"]).groupby(grid["name"]).sum().round().astype(int)
+    lower = {a: wilson_interval(int(k[a]), int(n[a]))[0] for a in n.index if n[a] > 0}
+    assert name in lower, f"{name} has no evaluated episodes"
+    best = max(lower.values())
+    assert lower[name] >= best - 1e-12, (
+        f"{name} reached the target in {fmt_rate(int(k[name]), int(n[name]))} of our episodes: the lower end of "
+        f"its Wilson 95 % interval ({100 * lower[name]:.1f} %) is not the highest; another Table 1 agent's interval "
+        "starts higher")
+    return (f"correct: {name} reached the target in {fmt_rate(int(k[name]), int(n[name]))} of our CA1 episodes, "
+            "the highest lower end of a Wilson 95 % interval among the Table 1 agents")
 
 
 # --------------------------------------------------------------------------- exercise 3
@@ -139,53 +153,48 @@ def check_prediction_band(predicted: tuple[float, float] | None, episodes: pd.Da
     pd_, pv = (float(x) for x in predicted)
     bd = max(float(ok["min_distance"].std()), BAND_FLOOR_M)
     bv = max(float(ok["mean_velocity"].std()), BAND_FLOOR_MPS)
+    # a wrong prediction is told which part is off and in which direction, not the measured means: a student
+    # who pasted them back would pass without predicting anything
+    parts = [f"the {what} is {'inside the band' if abs(x - m) <= b else ('too high' if x > m else 'too low')}"
+             for what, x, m, b in (("distance", pd_, md, bd), ("speed", pv, mv, bv))]
     assert abs(pd_ - md) <= bd and abs(pv - mv) <= bv, (
-        f"{report}; the band is ±{bd:.1f} m and ±{bv:.2f} m/s (one std over {len(ok)} successful episodes). "
+        f"predicted ({pd_:.1f} m, {pv:.2f} m/s): {' and '.join(parts)}; the band is ±{bd:.1f} m and ±{bv:.2f} m/s "
+        f"(one std over {len(ok)} successful episodes). "
         "Where does γ_OA = 0.3 fall between the grid's γ_OA = 0.1 and 1 agents on the scatter plot?")
     return f"within the band (±{bd:.1f} m, ±{bv:.2f} m/s): {report}"
 
 
 # --------------------------------------------------------------------------- exercise 4: GAE
-def _gae_cases(seed: int):
-    rng = np.random.default_rng(seed)
-    for T, n, lam in ((6, 4, 0.95), (20, 2, 0.9), (8, 3, 0.0), (5, 1, 1.0)):
-        starts = (rng.random((T, n)) < 0.25).astype(np.float32)
-        starts[0] = 1.0
-        yield (rng.normal(size=(T, n)).astype(np.float32), rng.normal(size=(T, n)).astype(np.float32), starts,
-               rng.normal(size=n).astype(np.float32), (rng.random(n) < 0.5).astype(np.float32),
-               float(rng.uniform(0.8, 0.99)), lam)
+#: Exercise 4's rollouts: (T, n_envs, λ) each, episode ends inside (:func:`navlab.exercises.checks.random_rollouts`)
+GAE_SHAPES = ((6, 4, 0.95), (20, 2, 0.9), (8, 3, 0.0), (5, 1, 1.0))
 
 
 def check_gae(student_fn, seed: int = 0) -> str:
     """Exercise 4: ``student_fn(rewards, values, episode_starts, last_values, last_dones, gamma, lam)``
     returns GAE advantages (T, n_envs): δ_t = r_t + γ V(s_{t+1}) (1 − done_t) − V(s_t),
     A_t = δ_t + γλ (1 − done_t) A_{t+1}. Compared with SB3's ``RolloutBuffer.compute_returns_and_advantage``
-    on fixed random rollouts (episode ends inside, λ ∈ {0.95, 0.9, 0, 1})."""
-    from navlab.experiments.ch04 import sb3_gae
-
-    cases = list(_gae_cases(seed))
-    for i, (r, v, st, lv, ld, g, lam) in enumerate(cases):
-        got = student_fn(r.copy(), v.copy(), st.copy(), lv.copy(), ld.copy(), g, lam)
-        if got is None:
-            return "not answered yet: fill in gae() above"
-        want, _ = sb3_gae(r, v, st, lv, ld, g, lam)
-        got = np.asarray(got, dtype=float)
-        assert got.shape == want.shape, f"case {i}: expected shape {want.shape}, got {got.shape}"
-        bad = np.argwhere(~np.isclose(got, want, rtol=1e-4, atol=1e-5))
-        if len(bad):
-            t, e = bad[0]
-            raise AssertionError(
-                f"case {i} (λ={lam}, γ={g:.3f}): step {t}, env {e}: expected {want[t, e]:.4f}, got {got[t, e]:.4f} "
-                f"({len(bad)} entries differ). Hints: run backwards; done_t is episode_starts[t + 1] (last_dones "
-                "for the last step); both the bootstrap γV(s_{t+1}) and the carried γλA_{t+1} stop at an episode end.")
-    return f"correct on {len(cases)} rollouts (SB3's RolloutBuffer)"
+    on fixed random rollouts (episode ends inside, λ ∈ {0.95, 0.9, 0, 1}) by the shared
+    :func:`navlab.exercises.checks.check_advantages`: a wrong answer is located, SB3's value never shown;
+    the kit's own GAE (or SB3's) is refused as an answer."""
+    return check_advantages(
+        student_fn, random_rollouts(seed, GAE_SHAPES), pass_lambda=True, label="SB3's RolloutBuffer",
+        not_answered="not answered yet: fill in gae() above",
+        hint="run backwards; done_t is episode_starts[t + 1] (last_dones for the last step); both the bootstrap "
+             "γV(s_{t+1}) and the carried γλA_{t+1} stop at an episode end.")
 
 
 # --------------------------------------------------------------------------- exercise 5: the clipped surrogate
+#: Exercise 5 compares with SB3's float32 loss to this relative tolerance.
+SURROGATE_RTOL = 1e-4
+
+
 def check_clipped_surrogate(student_fn, batch=None) -> str:
     """Exercise 5: ``student_fn(advantages, log_prob_new, log_prob_old, clip_range)`` returns PPO's
     policy loss −mean(min(ρ A, clip(ρ, 1 − ε, 1 + ε) A)) with ρ = π_new/π_old = exp(log π_new − log π_old).
-    Compared with what SB3's ``PPO.train`` logged on the same batch (relative 1e-4)."""
+    Compared with what SB3's ``PPO.train`` logged on the same batch (relative :data:`SURROGATE_RTOL`;
+    ``batch``: :func:`navlab.experiments.ch04.ppo_fixed_batch`). A wrong answer is told its direction,
+    never SB3's number; the kit's code (or a read of ``batch.sb3_policy_loss``) is refused as an answer."""
+    reject_kit_answer(student_fn, "clipped_surrogate")
     if batch is None:
         from navlab.experiments.ch04 import ppo_fixed_batch
 
@@ -193,9 +202,11 @@ def check_clipped_surrogate(student_fn, batch=None) -> str:
     got = student_fn(batch.advantages.copy(), batch.log_prob_new.copy(), batch.log_prob_old.copy(), batch.clip_range)
     if got is None:
         return "not answered yet: fill in clipped_surrogate() above"
-    got, want = float(got), batch.sb3_policy_loss
-    assert np.isfinite(got) and abs(got - want) <= 1e-4 * max(abs(want), 1e-6), (
-        f"yours {got:.5f}, SB3's {want:.5f}. Hints: ρ is a ratio of probabilities, so exp of the log difference; "
-        "take the smaller (pessimistic) of the two terms, then the mean, and minimise its negative.")
+    got, want = as_float(got, "the loss"), batch.sb3_policy_loss
+    # SB3's number is not printed: a student could paste it back as a constant
+    assert close(got, want, SURROGATE_RTOL), (
+        f"yours {got:.5f} is {direction(got, want)} compared with SB3's on the same batch. Hints: ρ is a ratio of "
+        "probabilities, so exp of the log difference; take the smaller (pessimistic) of the two terms, then the "
+        "mean, and minimise its negative.")
     return (f"correct: {got:.5f} = SB3's PPO.train on the same batch ({100 * batch.sb3_clip_fraction:.0f} % of the "
             f"ratios were clipped at ε = {batch.clip_range:g})")

@@ -23,8 +23,8 @@ Measured per map, algorithm and seed:
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 
 from navlab.agents.classical import bfs_shortest_path
 from navlab.agents.tabular import ALGORITHMS, TabularResult
-from navlab.budget import PerBudget, resolve_budget
+from navlab.budget import PerBudget
 from navlab.envs.gridworld import GridRewards, GridWorld
 from navlab import claims as C
 from navlab.experiments.base import Experiment, ExperimentResult
@@ -46,17 +46,15 @@ PAPER_TABLES = {"environment_1": "table2", "environment_2": "table3"}
 
 @dataclass(frozen=True)
 class MapSetup:
-    """Training set-up for one map; sizes per budget.
+    """Training set-up for one map (the same at every budget; the episodes are :class:`Ch01Config`'s).
 
     Attributes:
         map_name: a file in ``data/maps/`` without ``.txt``.
-        episodes: training episodes per run.
         alpha, gamma, epsilon, epsilon_decay, epsilon_min: see :class:`~navlab.agents.tabular.TabularConfig`.
         max_steps: episode step limit (truncation).
     """
 
     map_name: str
-    episodes: PerBudget[int]
     alpha: float
     gamma: float
     epsilon: float
@@ -72,6 +70,13 @@ class MapSetup:
         return {"alpha": self.alpha, "gamma": self.gamma, "epsilon": self.epsilon,
                 "epsilon_decay": self.epsilon_decay, "epsilon_min": self.epsilon_min}
 
+    def episodes(self, budget: str | None = None) -> int:
+        """Training episodes of this map at ``budget`` (``CONFIG(budget).episodes[map_name]``).
+
+        A budget-string entry point kept for notebook 01 (``SETUPS["cliff_world"].episodes(BUDGET)``);
+        code inside the package reads ``cfg.episodes`` of the config it was given."""
+        return CONFIG(budget).episodes[self.map_name]
+
 
 # The chapter's own parameters. The paper gives no α, γ or ε for §5.1; these are ours, chosen once
 # so that training converges within the quick budget, and never tuned toward the paper's numbers.
@@ -80,24 +85,59 @@ class MapSetup:
 # kept fully off the edge in only 4 of 10 seeds, after 3 000 in 7 of 10 (quick uses 3 000).
 # Environments 1–2: a larger world needs more exploration early and less late: ε decays.
 SETUPS: dict[str, MapSetup] = {
-    "cliff_world": MapSetup("cliff_world", PerBudget(smoke=500, quick=3000, full=10000),
-                            alpha=0.1, gamma=1.0, epsilon=0.1),
-    "environment_1": MapSetup("environment_1", PerBudget(smoke=800, quick=1500, full=5000),
-                              alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
+    "cliff_world": MapSetup("cliff_world", alpha=0.1, gamma=1.0, epsilon=0.1),
+    "environment_1": MapSetup("environment_1", alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
                               epsilon_min=0.01, max_steps=1000),
-    "environment_2": MapSetup("environment_2", PerBudget(smoke=800, quick=1500, full=5000),
-                              alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
+    "environment_2": MapSetup("environment_2", alpha=0.5, gamma=0.99, epsilon=0.1, epsilon_decay=0.997,
                               epsilon_min=0.01, max_steps=1000),
 }
-SEEDS = PerBudget(smoke=[0, 1], quick=list(range(10)), full=list(range(30)))
 
 
-def train_one(setup: MapSetup, algorithm: str, seed: int, budget: str,
+@dataclass(frozen=True)
+class Ch01Config:
+    """The chapter's sizes at one budget (:data:`CONFIG` holds one per budget).
+
+    Attributes:
+        episodes: training episodes per run, by map name (every key of :data:`SETUPS`).
+        seeds: the default seeds of ``run``.
+        panel_episodes: episodes the widget panel (:mod:`navlab.widgets.ch01`) trains for: a click
+            should answer in seconds.
+        budget: the budget this config was made for (``"custom"`` for one built by hand); a label,
+            left out of comparisons.
+    """
+
+    episodes: Mapping[str, int] = field(hash=False)
+    seeds: tuple[int, ...]
+    panel_episodes: int
+    budget: str = field(default="custom", compare=False)
+
+
+CONFIG: PerBudget[Ch01Config] = PerBudget(
+    smoke=Ch01Config(episodes={"cliff_world": 500, "environment_1": 800, "environment_2": 800},
+                     seeds=(0, 1), panel_episodes=150, budget="smoke"),
+    quick=Ch01Config(episodes={"cliff_world": 3000, "environment_1": 1500, "environment_2": 1500},
+                     seeds=tuple(range(10)), panel_episodes=800, budget="quick"),
+    full=Ch01Config(episodes={"cliff_world": 10000, "environment_1": 5000, "environment_2": 5000},
+                    seeds=tuple(range(30)), panel_episodes=3000, budget="full"),
+)
+
+
+def default_seeds(budget: str | None = None) -> list[int]:
+    """The default seeds at ``budget``: ``CONFIG(budget).seeds`` as a list."""
+    return list(CONFIG(budget).seeds)
+
+
+SEEDS = default_seeds
+"""Alias of :func:`default_seeds`: the budget-string entry point notebook 01 calls (``ch01.SEEDS(BUDGET)``)."""
+
+
+def train_one(setup: MapSetup, algorithm: str, seed: int, cfg: Ch01Config,
               rewards: GridRewards | None = None) -> tuple[GridWorld, TabularResult]:
-    """Train ``algorithm`` (``"q_learning"`` or ``"sarsa"``) on one map with one seed."""
+    """Train ``algorithm`` (``"q_learning"`` or ``"sarsa"``) on one map with one seed, for
+    ``cfg.episodes[setup.map_name]`` episodes."""
     env = setup.env(rewards)
     agent = ALGORITHMS[algorithm]
-    result = agent(env, episodes=setup.episodes(budget), seed=seed, **setup.hyperparameters())
+    result = agent(env, episodes=cfg.episodes[setup.map_name], seed=seed, **setup.hyperparameters())
     return env, result
 
 
@@ -237,8 +277,9 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     learning curves, paths and Q-tables; and in ``extra`` the trained results by
     ``(map, algorithm, seed)``.
     """
-    budget = resolve_budget(budget)
-    seeds = list(SEEDS(budget) if seeds is None else seeds)
+    cfg = CONFIG(budget)
+    budget = cfg.budget
+    seeds = list(cfg.seeds if seeds is None else seeds)
     unknown = [m for m in maps if m not in SETUPS]
     if unknown:
         raise ValueError(f"unknown map(s) {unknown}; chapter 01 maps are {list(SETUPS)}")
@@ -247,7 +288,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     envs: dict[str, GridWorld] = {}
     rows = []
     for m, a, s in tqdm(jobs, desc="ch01 runs", disable=not progress):
-        env, res = train_one(SETUPS[m], a, s, budget)
+        env, res = train_one(SETUPS[m], a, s, cfg)
         envs[m] = env
         results[(m, a, s)] = res
         rows.append(summarise(env, res))
@@ -291,7 +332,7 @@ EXPERIMENT = Experiment(
     study=STUDY,
     run=run,
     key_figures=("paths_cliff_world", "learning_curves_cliff_world", "paths_environment_1"),
-    default_seeds=lambda budget: list(SEEDS(budget)),
+    default_seeds=default_seeds,
 )
 
 

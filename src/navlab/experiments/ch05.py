@@ -24,7 +24,6 @@ Pipeline, top to bottom:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -32,11 +31,11 @@ import numpy as np
 import pandas as pd
 
 from navlab import claims as C
-from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.servo import ServoParams, TrackingRun, rhomboid_path, rollout_tracking
 from navlab.experiments import ch05_train as T
 from navlab.experiments.base import Experiment, ExperimentResult
-from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained
+from navlab.experiments.ch05_config import CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
+from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained, training_allowed
 from navlab.sweep import Sweep, SweepRun
 
 STUDY = "sampedro"
@@ -53,45 +52,6 @@ PO_MIN_STEP_PX = 2.0
 NOISE_SEED_BASE = 20_000
 
 
-@dataclass(frozen=True)
-class Ch05Config:
-    """Sizes per budget (smoke: CI seconds; quick: classroom minutes; full: the paper's scale).
-
-    Attributes:
-        noise_seeds: pixel-noise realisations of the rhomboid run (the same for every controller).
-        gains: the λ grid of the classic-IBVS sweep.
-        clf_scale: classifier data-set size (1.0 = the paper's 10 000 images).
-        clf_tests: evaluation tests (the paper's 6 random splits).
-        clf_epochs: maximum CNN epochs (paper: 60, early stopping patience 5).
-        clf_patience: early-stopping patience.
-        c_grid: the C values of the 5-fold cross-validation.
-        cnns: the CNNs of Table 2 trained.
-        grouped_models: the classifiers also trained on the split grouped by source image.
-        difficulty: synthetic image difficulty.
-    """
-
-    noise_seeds: PerBudget = PerBudget(smoke=2, quick=5, full=10)
-    gains: PerBudget = PerBudget(smoke=(0.5, 0.75, 1.5, 3.0), quick=tuple(np.round(np.geomspace(0.25, 8.0, 11), 3)),
-                                 full=tuple(np.round(np.geomspace(0.25, 8.0, 16), 3)))
-    clf_scale: PerBudget = PerBudget(smoke=0.015, quick=0.05, full=1.0)
-    clf_tests: PerBudget = PerBudget(smoke=2, quick=2, full=6)
-    clf_epochs: PerBudget = PerBudget(smoke=2, quick=8, full=60)
-    clf_patience: PerBudget = PerBudget(smoke=1, quick=3, full=5)
-    c_grid: PerBudget = PerBudget(smoke=(0.01, 1.0), quick=(1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0), full=None)
-    # quick keeps the CNNs the claims need (CNN1 vs CNN3: filter size; CNN5: the trade-off; CNN6: fewest maps)
-    cnns: PerBudget = PerBudget(smoke=("CNN5", "CNN6"), quick=("CNN1", "CNN3", "CNN5", "CNN6"),
-                                full=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"))
-    grouped_models: PerBudget = PerBudget(smoke=("CNN5", "L2R-LR"), quick=("CNN5", "L2R-LR"), full=None)
-    difficulty: str = "medium"
-
-
-CONFIG = Ch05Config()
-
-
-def default_seeds(budget: str) -> list[int]:
-    return [0] if resolve_budget(budget) == "smoke" else [0, 1, 2]
-
-
 def params() -> ServoParams:
     """The chapter's simulator parameters (training and evaluation)."""
     return ServoParams()
@@ -103,30 +63,31 @@ def agent(seed: int) -> str:
 
 
 def _command(budget: str, seed: int, ship: bool) -> str:
+    """The ``navlab train`` command line recorded with an agent trained at ``budget``."""
     return f"navlab train ch05 --budget {budget} --seed {seed}" + (" --ship" if ship else "")
 
 
-def train_agent(seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, dict[str, Any]]:
-    """Train (or resume) RL-IBVS run ``seed`` to the budget; returns ``(best policy, record extra)``."""
-    budget = resolve_budget(budget)
-    state = T.train_seed(seed, budget, progress=progress)
-    model = T.load_best(seed, budget)
-    sel = T.selection(state, budget)
+def train_agent(seed: int, cfg: Ch05Config, progress: bool = False) -> tuple[Any, dict[str, Any]]:
+    """Train (or resume) RL-IBVS run ``seed`` to ``cfg.train_steps``; returns ``(best policy, record extra)``."""
+    budget, steps = cfg.budget, cfg.train_steps
+    state = T.train_seed(seed, cfg, progress=progress)
+    model = T.load_best(seed, cfg)
+    sel = T.selection(state, cfg)
     val = T.validation_score(model, params())
     if abs(val["score"] - sel["score"]) > 1e-3:
         raise RuntimeError(f"seed {seed}: the loaded checkpoint scores {val['score']:.4f} on validation, the "
                            f"selection recorded {sel['score']:.4f} (step {sel['step']}); the run folder is inconsistent")
-    wall = [e for e in state.get("chunk_wall", []) if e[0] <= T.TRAIN_STEPS(budget)]
+    wall = [e for e in state.get("chunk_wall", []) if e[0] <= steps]
     extra = {
-        "train_steps": int(T.TRAIN_STEPS(budget)), "steps_reached": int(state["steps_done"]),
-        "episodes": len([e for e in state["episodes"] if e["timestep"] <= T.TRAIN_STEPS(budget)]),
+        "train_steps": int(steps), "steps_reached": int(state["steps_done"]),
+        "episodes": len([e for e in state["episodes"] if e["timestep"] <= steps]),
         "selected_step": int(sel["step"]), "validation_at_selection": val,
         "wall_s": float(state.get("milestones", {}).get(budget, {}).get("wall_s", wall[-1][1] if wall else state["wall_s"])),
         "resumed_at": state["resumed_at"],
         "ddpg": state["config"],
         "curve": [[e["timestep"], e["return"], e["q_mean"], e["q_sum"]] for e in state["episodes"]
-                  if e["timestep"] <= T.TRAIN_STEPS(budget)],
-        "eval_history": [v for v in state["validation"] if v["step"] <= T.TRAIN_STEPS(budget)],
+                  if e["timestep"] <= steps],
+        "eval_history": [v for v in state["validation"] if v["step"] <= steps],
         # a regression guard: the validation score (−mean final error, px; 400 px per lost episode) may not
         # fall more than max(5 px, 25 %) below the score the agent was selected with
         "quality_floor": {"metric": "validation_score", "min": round(val["score"] - max(5.0, 0.25 * abs(val["score"])), 2),
@@ -136,12 +97,11 @@ def train_agent(seed: int, budget: str | None = None, progress: bool = False) ->
     return model, extra
 
 
-def get_agent(seed: int, budget: str | None = None, progress: bool = False) -> tuple[Any, Any]:
-    """The RL-IBVS agent of ``seed``: a pretrained one of this budget or larger, else trained now."""
-    budget = resolve_budget(budget)
+def get_agent(seed: int, cfg: Ch05Config, progress: bool = False) -> tuple[Any, Any]:
+    """The RL-IBVS agent of ``seed``: a pretrained one of ``cfg.budget`` or larger, else trained now to ``cfg``."""
     return get_or_train(CHAPTER, agent(seed), env_params=T.env_params(),
-                        train_fn=lambda: train_agent(seed, budget, progress), budget=budget, seed=seed,
-                        command=_command(budget, seed, False))
+                        train_fn=lambda: train_agent(seed, cfg, progress), budget=cfg.budget, seed=seed,
+                        command=_command(cfg.budget, seed, False))
 
 
 def agent_quality(record: Any, episodes: int) -> float:
@@ -156,10 +116,11 @@ def agent_quality(record: Any, episodes: int) -> float:
 def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch05",
           ship: bool = False, force: bool = False) -> list[Path]:
     """``navlab train ch05``: train (resume) each seed's run to the budget and save its selected policy."""
-    budget = resolve_budget(budget)
+    cfg = CONFIG(budget)
+    budget = cfg.budget
     out = []
     for seed in seeds:
-        model, extra = train_agent(seed, budget, progress)
+        model, extra = train_agent(seed, cfg, progress)
         out.append(save_pretrained(model, CHAPTER, agent(seed), command=_command(budget, seed, ship), seed=seed,
                                    budget=budget, env_params=T.env_params(), extra=extra, ship=ship, force=force))
     return out
@@ -226,11 +187,12 @@ METRICS = ["ex_mean_px", "ex_std_px", "ey_mean_px", "ey_std_px", "ex_ss_px", "ey
            "smoothness_mps_per_step"]
 
 
-def rhomboid_table(models: Mapping[int, Any], budget: str | None = None, gain: float = PAPER_GAIN) -> tuple[pd.DataFrame, dict]:
-    """Per-run metrics of classic IBVS (one row per noise seed) and each RL seed (one row per seed and
-    noise seed); returns ``(rows, runs)`` with the raw :class:`TrackingRun` of each controller."""
-    budget = resolve_budget(budget)
-    noise = list(range(CONFIG.noise_seeds(budget)))
+def rhomboid_table(models: Mapping[int, Any], cfg: Ch05Config | str | None = None,
+                   gain: float = PAPER_GAIN) -> tuple[pd.DataFrame, dict]:
+    """Per-run metrics of classic IBVS (one row per noise seed, ``cfg.noise_seeds`` of them) and each RL
+    seed (one row per seed and noise seed); returns ``(rows, runs)`` with the raw :class:`TrackingRun` of
+    each controller. ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
+    noise = list(range(as_config(cfg).noise_seeds))
     dt = params().dt
     runs = {"classic": rhomboid_run(classic_controller(gain), noise)}
     frames = [tracking_metrics(runs["classic"], dt).assign(approach="Classic", seed=-1, noise_seed=noise, gain=gain)]
@@ -263,16 +225,20 @@ def sweep_lambda_one(p: Mapping[str, Any]) -> dict[str, Any]:
             "lost": int(df["lost"].sum())}
 
 
-def lambda_sweep(budget: str | None = None, gains: Sequence[float] | None = None) -> pd.DataFrame:
-    budget = resolve_budget(budget)
-    gains = CONFIG.gains(budget) if gains is None else gains
-    return pd.DataFrame([sweep_lambda_one({"gain": g, "noise_seeds": CONFIG.noise_seeds(budget)}) for g in gains])
+def lambda_sweep(cfg: Ch05Config | str | None = None, gains: Sequence[float] | None = None) -> pd.DataFrame:
+    """The classic-IBVS sweep over ``gains`` (default ``cfg.gains``), one row per λ (:func:`sweep_lambda_one`).
+    ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
+    cfg = as_config(cfg)
+    gains = cfg.gains if gains is None else gains
+    return pd.DataFrame([sweep_lambda_one({"gain": g, "noise_seeds": cfg.noise_seeds}) for g in gains])
 
 
 def _sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str]) -> list[SweepRun]:
+    """``navlab sweep ch05``: one run per λ of the budget's grid."""
+    cfg = CONFIG(budget)
     mode = options.get("mode", "mean")
-    return [SweepRun(f"gain{g:g}_{mode}", {"gain": float(g), "mode": mode, "noise_seeds": CONFIG.noise_seeds(budget)})
-            for g in CONFIG.gains(budget)]
+    return [SweepRun(f"gain{g:g}_{mode}", {"gain": float(g), "mode": mode, "noise_seeds": cfg.noise_seeds})
+            for g in cfg.gains]
 
 
 SWEEP = Sweep(runs=_sweep_runs, run_one=sweep_lambda_one,
@@ -312,11 +278,14 @@ def _scores(y: np.ndarray, pred: np.ndarray) -> dict[str, float]:
     return {"precision_c1": p[0], "precision_c2": p[1], "recall_c1": r[0], "recall_c2": r[1], "f1_c1": f[0], "f1_c2": f[1]}
 
 
-def classifier_table(budget: str | None = None, tests: Sequence[int] | None = None, progress: bool = False) -> pd.DataFrame:
+def classifier_table(cfg: Ch05Config | str | None = None, tests: Sequence[int] | None = None,
+                     progress: bool = False) -> pd.DataFrame:
     """Tables 3-4 ours: one row per (evaluation test, split, classifier, set) with precision/recall/F1 per class,
     the CNN's seconds per epoch and the ms per image (HOG included for the linear models).
 
     ``split`` is ``"paper"`` (random over augmented images, siblings leak) or ``"grouped"`` (by source image).
+    ``cfg`` sets the sizes (``clf_*``, ``c_grid``, ``cnns``, ``grouped_models``): a :class:`Ch05Config`, or a
+    budget name (notebook 05 passes one).
     """
     import torch
 
@@ -325,13 +294,13 @@ def classifier_table(budget: str | None = None, tests: Sequence[int] | None = No
     from navlab.vision.synthetic import grouped_split, make_dataset, paper_split
 
     torch.set_num_threads(1)
-    budget = resolve_budget(budget)
-    tests = list(range(CONFIG.clf_tests(budget))) if tests is None else list(tests)
-    data = make_dataset(CONFIG.clf_scale(budget), seed=0, difficulty=CONFIG.difficulty)
+    cfg = as_config(cfg)
+    tests = list(range(cfg.clf_tests)) if tests is None else list(tests)
+    data = make_dataset(cfg.clf_scale, seed=0, difficulty=cfg.difficulty)
     feats = H.hog_features(data.images)
-    c_grid = CONFIG.c_grid(budget) or H.C_GRID_PAPER
-    grouped = CONFIG.grouped_models(budget)
-    models = list(CONFIG.cnns(budget)) + list(H.LINEAR_MODELS)
+    c_grid = cfg.c_grid or H.C_GRID_PAPER
+    grouped = cfg.grouped_models
+    models = list(cfg.cnns) + list(H.LINEAR_MODELS)
     rows = []
     bar = None
     if progress:
@@ -356,7 +325,7 @@ def classifier_table(budget: str | None = None, tests: Sequence[int] | None = No
                     spec = V.TABLE2[name]
                     x = V.prepare(data.images, spec.channels)
                     model, hist = V.train_cnn(spec, x[tr], data.labels[tr], x[va], data.labels[va], seed=test,
-                                              max_epochs=CONFIG.clf_epochs(budget), patience=CONFIG.clf_patience(budget))
+                                              max_epochs=cfg.clf_epochs, patience=cfg.clf_patience)
                     row.update(C=np.nan, epochs=len(hist), train_s_per_epoch=float(np.mean([h["seconds"] for h in hist])))
                     pred_tr, pred_te = V.predict(model, x[tr]), V.predict(model, x[te])
                     ms = V.time_per_image(model, data.images[te], spec.channels)
@@ -546,11 +515,14 @@ def _classifier_claims(clf: pd.DataFrame) -> list[dict]:
 
 
 # ------------------------------------------------------------------------------------------ run
-def load_models(seeds: Sequence[int], budget: str, progress: bool = False) -> tuple[dict[int, Any], dict[int, Any]]:
-    """RL agents per seed (pretrained of this budget or larger, else trained now) and their records."""
+def load_models(seeds: Sequence[int], cfg: Ch05Config | str | None,
+                progress: bool = False) -> tuple[dict[int, Any], dict[int, Any]]:
+    """RL agents per seed (pretrained of ``cfg.budget`` or larger, else trained now) and their records.
+    ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
+    cfg = as_config(cfg)
     models, records = {}, {}
     for s in seeds:
-        models[s], records[s] = get_agent(s, budget, progress)
+        models[s], records[s] = get_agent(s, cfg, progress)
     return models, records
 
 
@@ -560,16 +532,20 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     from navlab import papers
     from navlab.plotting import ch05 as P
 
-    budget = resolve_budget(budget)
-    seeds = default_seeds(budget) if seeds is None else list(seeds)
-    models, records = load_models(seeds, budget, progress)
-    rows, runs = rhomboid_table(models, budget)
-    sweep = lambda_sweep(budget)
+    cfg = CONFIG(budget)
+    budget = cfg.budget
+    seeds = list(cfg.seeds) if seeds is None else list(seeds)
+    models, records = load_models(seeds, cfg, progress)
+    rows, runs = rhomboid_table(models, cfg)
+    sweep = lambda_sweep(cfg)
     conv = {"classic": static_convergence(classic_controller())}
     for s, m in models.items():
         conv[f"rl{s}"] = static_convergence(rl_controller(m))
     curves = {s: r.extra.get("curve", []) for s, r in records.items()}
-    clf = classifier_table(budget, progress=progress) if classifiers else None
+    # The classifiers of Tables 3-4 are trained by the run itself (no shipped weights). At full that is the paper's
+    # scale (hours of CPU), so a run on shipped agents only (`navlab report --no-train`) leaves them out and says so.
+    skip_clf = classifiers and cfg.budget == "full" and not training_allowed()
+    clf = classifier_table(cfg, progress=progress) if classifiers and not skip_clf else None
     tables = {"rhomboid_runs": rows, "table5": pd.concat([table5_ours(rows), papers.table(STUDY, "table5").assign(
         approach=lambda d: d.approach + " (paper)")], ignore_index=True), "lambda_sweep": sweep.drop(
         columns=["ex_std_values", "ey_std_values"])}
@@ -582,8 +558,16 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         if (clf.split == "grouped").any():
             tables["table4_grouped"] = table4_ours(clf, "grouped")
         figures["tradeoff"] = P.plot_tradeoff(tables["table4"], papers.table(STUDY, "table4"))
+    table = claims(rows, sweep, conv, curves, clf)
+    if skip_clf:
+        table = C.claims_table([*table.to_dict("records"), C.claim(
+            "Tables 3-4: the CNN classifiers (every CNN beats HOG + LR/SVM; CNN5 the best trade-off)",
+            "Tables 3-4", "not run",
+            C.undetermined("rule: not run; the classifiers at the paper's scale are trained by the run itself "
+                           "(no shipped weights) and training is off (NAVLAB_NO_TRAIN=1): "
+                           "`navlab run ch05 --budget full` trains them"))])
     return ExperimentResult(name=CHAPTER, budget=budget, seeds=list(seeds), tables=tables, figures=figures,
-                            claims=claims(rows, sweep, conv, curves, clf),
+                            claims=table,
                             extra={"models": models, "records": records, "runs": runs, "convergence": conv})
 
 

@@ -4,9 +4,10 @@ One run per seed lives in ``results/ch05/train/seed<N>/`` (git-ignored; ``$NAVLA
 it): ``latest.zip`` + ``latest_replay.pkl`` (the model and its replay buffer after the last chunk),
 ``best.zip`` (the policy with the best validation score so far; each improvement is also kept as
 ``best_step<N>.zip``, so a smaller budget's selection survives a longer run) and ``state.json`` (steps done,
-per-episode return and Q, validation history, wall time). Training runs in chunks of
-``EVAL_EVERY`` steps; after each chunk the policy is scored on fixed *validation* episodes
-(:data:`VALIDATION_SEED`, never the rhomboid test trajectory) and everything is written atomically,
+per-episode return and Q, validation history, wall time). Training runs in chunks of ``cfg.eval_every``
+steps (the budget's :class:`~navlab.experiments.ch05_config.Ch05Config`, which the caller passes in);
+after each chunk the policy is scored on fixed *validation* episodes (:data:`VALIDATION_SEED`, never
+the rhomboid test trajectory) and everything is written atomically,
 so a killed run resumes from its last chunk (``train_seed`` again). A run trained to the quick
 budget continues to the full one by asking for the larger budget: the budgets are step counts on
 the same run (constant learning rates, so the first 100k steps of a full run are a quick run).
@@ -26,17 +27,15 @@ from typing import Any
 import numpy as np
 
 from navlab.agents.sb3.checkpoint import run_lock, save_checkpoint
-from navlab.budget import PerBudget, resolve_budget
+from navlab.budget import BUDGETS
 from navlab.envs.servo import ServoEnv, ServoParams, rollout_tracking
+from navlab.experiments.ch05_config import CONFIG, Ch05Config
 from navlab.fileio import atomic_write_text
 from navlab.paths import REPO_ROOT
 
-__all__ = ["TRAIN_STEPS", "EVAL_EVERY", "VALIDATION_SEED", "validation_starts", "validation_score", "run_dir",
-           "train_seed", "read_state", "env_params", "load_best", "best_path", "selection"]
+__all__ = ["VALIDATION_SEED", "validation_starts", "validation_score", "run_dir", "train_seed", "read_state",
+           "env_params", "load_best", "best_path", "selection"]
 
-TRAIN_STEPS = PerBudget(smoke=1_500, quick=50_000, full=560_000)
-"""Environment steps per seed: the paper's scale is ~1 400 episodes of up to 400 steps (560k)."""
-EVAL_EVERY = PerBudget(smoke=500, quick=5_000, full=5_000)
 VALIDATION_SEED = 50_505
 N_VALIDATION = 12
 CENTRED_PX = 10.0  # an episode "centres" when its final error is within this many pixels
@@ -75,76 +74,79 @@ def validation_score(model: Any, params: ServoParams | None = None) -> dict[str,
             "centred": float(np.mean(err < CENTRED_PX)), "lost": float(run.lost.mean())}
 
 
-def run_dir(seed: int, budget: str | None = None) -> Path:
-    """``results/ch05/train/seed<N>`` for quick and full (the quick run is the start of the full one);
-    smoke runs live apart in ``results/ch05/train/smoke/seed<N>``. ``$NAVLAB_CH05_RUNS`` moves the root."""
+def run_dir(seed: int, cfg: Ch05Config | None = None) -> Path:
+    """``results/ch05/train/seed<N>`` for quick and full (the quick run is the start of the full one, so
+    ``cfg=None`` names it too); smoke runs live apart in ``results/ch05/train/smoke/seed<N>``, and so does
+    a config built by hand (``.../<its budget label>/seed<N>``), which must not grow the shipped agents' run.
+    ``$NAVLAB_CH05_RUNS`` moves the root."""
     root = os.environ.get("NAVLAB_CH05_RUNS")
     base = Path(root) if root else REPO_ROOT / "results" / "ch05" / "train"
-    if budget is not None and resolve_budget(budget) == "smoke":
-        base = base / "smoke"
+    if cfg is not None and cfg.budget not in ("quick", "full"):
+        base = base / cfg.budget
     return base / f"seed{int(seed)}"
 
 
-def read_state(seed: int, budget: str | None = None) -> dict[str, Any] | None:
-    path = run_dir(seed, budget) / "state.json"
+def read_state(seed: int, cfg: Ch05Config | None = None) -> dict[str, Any] | None:
+    """The ``state.json`` of run ``seed`` (:func:`run_dir`), or None if it has none."""
+    path = run_dir(seed, cfg) / "state.json"
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def selection(state: dict[str, Any], budget: str) -> dict[str, Any]:
-    """The validation entry selected for ``budget``: the best score among evaluations at or before
-    ``TRAIN_STEPS(budget)`` (the earliest on a tie)."""
-    limit = TRAIN_STEPS(budget)
+def selection(state: dict[str, Any], cfg: Ch05Config) -> dict[str, Any]:
+    """The validation entry selected for ``cfg``: the best score among evaluations at or before
+    ``cfg.train_steps`` (the earliest on a tie)."""
+    limit = cfg.train_steps
     vals = [v for v in state["validation"] if v["step"] <= limit]
     if not vals:
         raise ValueError(f"run seed{state['seed']} has no validation at or before {limit} steps")
     return max(vals, key=lambda v: (v["score"], -v["step"]))
 
 
-def best_path(seed: int, budget: str | None = None) -> Path:
-    """The policy selected for ``budget``: ``best_step<N>.zip`` of :func:`selection` (every improvement
-    is kept under its step), else ``best_<budget>.zip``, else ``best.zip``."""
-    folder = run_dir(seed, budget)
-    state = read_state(seed, budget)
-    if budget is not None and state is not None and state["validation"]:
-        step_file = folder / f"best_step{selection(state, resolve_budget(budget))['step']}.zip"
+def best_path(seed: int, cfg: Ch05Config | None = None) -> Path:
+    """The policy selected for ``cfg``: ``best_step<N>.zip`` of :func:`selection` (every improvement
+    is kept under its step), else ``best_<budget>.zip``, else ``best.zip`` (``cfg=None``: ``best.zip``)."""
+    folder = run_dir(seed, cfg)
+    state = read_state(seed, cfg)
+    if cfg is not None and state is not None and state["validation"]:
+        step_file = folder / f"best_step{selection(state, cfg)['step']}.zip"
         if step_file.exists():
             return step_file
-    if budget is not None and (folder / f"best_{budget}.zip").exists():
-        return folder / f"best_{budget}.zip"
+    if cfg is not None and (folder / f"best_{cfg.budget}.zip").exists():
+        return folder / f"best_{cfg.budget}.zip"
     return folder / "best.zip"
 
 
-def load_best(seed: int, budget: str | None = None) -> Any:
-    """The best-validated policy of run ``seed`` (a :class:`TwoRateDDPG`) at ``budget`` (see :func:`best_path`)."""
+def load_best(seed: int, cfg: Ch05Config | None = None) -> Any:
+    """The best-validated policy of run ``seed`` (a :class:`TwoRateDDPG`) for ``cfg`` (see :func:`best_path`)."""
     from navlab.agents.sb3.ddpg import TwoRateDDPG
 
-    return TwoRateDDPG.load(best_path(seed, budget), device="cpu")
+    return TwoRateDDPG.load(best_path(seed, cfg), device="cpu")
 
 
-def train_seed(seed: int, budget: str | None = None, progress: bool = False, steps: int | None = None) -> dict[str, Any]:
-    """Train (or resume) run ``seed`` up to ``TRAIN_STEPS(budget)`` (or ``steps``) environment steps.
+def train_seed(seed: int, cfg: Ch05Config, progress: bool = False, steps: int | None = None) -> dict[str, Any]:
+    """Train (or resume) run ``seed`` up to ``cfg.train_steps`` (or ``steps``) environment steps, in chunks
+    of ``cfg.eval_every``.
 
     Returns the run's state dict (see the module docstring); ``best.zip`` holds the selected policy.
     """
     import torch
 
     torch.set_num_threads(1)
-    budget = resolve_budget(budget)
-    folder = run_dir(seed, budget)
+    folder = run_dir(seed, cfg)
     with run_lock(folder, "wait for it or set $NAVLAB_CH05_RUNS to another folder"):
-        return _train_seed(seed, budget, progress, steps, folder)
+        return _train_seed(seed, cfg, progress, steps, folder)
 
 
-def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folder: Path) -> dict[str, Any]:
+def _train_seed(seed: int, cfg: Ch05Config, progress: bool, steps: int | None, folder: Path) -> dict[str, Any]:
     from navlab.agents.sb3.ddpg import DDPGConfig, EpisodeQLogger, TwoRateDDPG, make_ddpg
     from navlab.seeding import seed_everything
 
-    target = int(steps if steps is not None else TRAIN_STEPS(budget))
-    every = EVAL_EVERY(budget)
+    target = int(steps if steps is not None else cfg.train_steps)
+    every = cfg.eval_every
     config = DDPGConfig()
     params = ServoParams()
     env = ServoEnv(params)
-    state = read_state(seed, budget)
+    state = read_state(seed, cfg)
     latest = folder / "latest.zip"
     if state is not None and latest.exists():
         if state["env_params"] != json.loads(json.dumps(env_params())) or state["config"] != json.loads(json.dumps(config.to_dict())):
@@ -180,8 +182,8 @@ def _train_seed(seed: int, budget: str, progress: bool, steps: int | None, folde
             state["best"] = {"step": state["steps_done"], **val}
         state["wall_s"] = round(state["wall_s"] + time.time() - t0, 1)
         state.setdefault("chunk_wall", []).append([state["steps_done"], state["wall_s"]])
-        for b in ("smoke", "quick", "full"):  # the selected policy of each budget the run passes
-            if TRAIN_STEPS(b) == state["steps_done"]:
+        for b in BUDGETS:  # the selected policy of each budget the run passes
+            if CONFIG(b).train_steps == state["steps_done"]:
                 shutil.copyfile(folder / "best.zip", folder / f"best_{b}.zip")
                 state.setdefault("milestones", {})[b] = {"wall_s": state["wall_s"], **state["best"]}
         save_checkpoint(model, latest, replay=True)
@@ -197,5 +199,5 @@ if __name__ == "__main__":  # pragma: no cover - background helper
     import sys
 
     s, b = int(sys.argv[1]), sys.argv[2]
-    out = train_seed(s, b, progress=False)
+    out = train_seed(s, CONFIG(b), progress=False)
     print(json.dumps({"seed": s, "steps": out["steps_done"], "best": out["best"], "wall_s": out["wall_s"]}))

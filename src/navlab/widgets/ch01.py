@@ -12,14 +12,9 @@ import matplotlib.pyplot as plt
 
 from navlab.agents.classical import bfs_shortest_path
 from navlab.agents.tabular import ALGORITHMS, TabularResult
-from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.gridworld import GridRewards, GridWorld
-from navlab.experiments.ch01 import SETUPS
+from navlab.experiments.ch01 import CONFIG, SETUPS
 from navlab.plotting.ch01 import plot_grid, plot_learning_curves
-
-# Episodes the panel trains for, per budget (a click should answer in seconds).
-PANEL_EPISODES = PerBudget(smoke=150, quick=800, full=3000)
-
 
 @dataclass
 class PanelRun:
@@ -45,8 +40,8 @@ def train_both(map_name: str = "cliff_world", *, step: float = -1.0, obstacle: f
     """Train Q-learning and SARSA on ``map_name`` with the given rewards and hyperparameters.
 
     Hyperparameters left ``None`` take the chapter's values for that map (``SETUPS``); episodes
-    default to :data:`PANEL_EPISODES` at the budget. Returns the runs and a figure with both greedy
-    paths (and BFS) over the map, and both learning curves.
+    default to the budget's ``panel_episodes`` (:class:`~navlab.experiments.ch01.Ch01Config`). Returns
+    the runs and a figure with both greedy paths (and BFS) over the map, and both learning curves.
     """
     if map_name not in SETUPS:
         raise ValueError(f"unknown map {map_name!r}; choose one of {list(SETUPS)}")
@@ -55,7 +50,7 @@ def train_both(map_name: str = "cliff_world", *, step: float = -1.0, obstacle: f
     env = setup.env(rewards)
     hp = setup.hyperparameters()
     hp.update({k: v for k, v in (("alpha", alpha), ("gamma", gamma), ("epsilon", epsilon)) if v is not None})
-    n = int(episodes) if episodes is not None else PANEL_EPISODES(resolve_budget(budget))
+    n = int(episodes) if episodes is not None else CONFIG(budget).panel_episodes
     results = {name: fn(env, episodes=n, seed=seed, **hp) for name, fn in ALGORITHMS.items()}
     return PanelRun(env, results, comparison_figure(env, results))
 
@@ -105,7 +100,7 @@ def panel(budget: str | None = None):
         "gamma": W.FloatSlider(value=1.0, min=0.5, max=1.0, step=0.01, description="γ", style=style),
         "epsilon": W.FloatSlider(value=0.1, min=0.0, max=0.5, step=0.01, description="ε", style=style),
     }
-    episodes = W.IntSlider(value=PANEL_EPISODES(resolve_budget(budget)), min=50, max=5000, step=50,
+    episodes = W.IntSlider(value=CONFIG(budget).panel_episodes, min=50, max=5000, step=50,
                            description="episodes", style=style)
     seed = W.IntText(value=0, description="seed", style=style)
     button = W.Button(description="train both", button_style="primary", icon="play")

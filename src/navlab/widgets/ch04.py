@@ -15,9 +15,10 @@ from typing import Sequence
 import pandas as pd
 
 from navlab.envs.usv import RewardConfigError
-# the computation behind the panels lives in the experiment and plotting layers; re-exported here
-# because the notebook and the panels call them by these names
-from navlab.experiments.ch04 import evaluate_side_by_side, reward_field  # noqa: F401
+# the computation behind the panels lives in the simulator, experiment and plotting layers; re-exported
+# here because the notebook and the panels call them by these names
+from navlab.envs.usv.reward_field import reward_field, scripted_returns
+from navlab.experiments.ch04 import evaluate_side_by_side  # noqa: F401
 from navlab.plotting.ch04 import side_by_side_figure  # noqa: F401
 
 
@@ -37,9 +38,7 @@ def on_reward_change(gamma_oa: float, gamma_tc: float, delta: float, beta: float
 def episode_readout(gamma_oa: float, gamma_tc: float, delta: float, beta: float, scenario: str = "CA1",
                     layout_seed: int = 3) -> pd.DataFrame:
     """The reward panel's per-episode read-out: returns of the straight path and of detours under
-    these weights (:func:`navlab.experiments.ch04.scripted_returns`)."""
-    from navlab.experiments.ch04 import scripted_returns
-
+    these weights (:func:`navlab.envs.usv.reward_field.scripted_returns`)."""
     return scripted_returns(gamma_oa, gamma_tc, delta, beta, scenario=scenario, layout_seed=layout_seed)
 
 

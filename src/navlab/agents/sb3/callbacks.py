@@ -7,7 +7,9 @@
   pretrained records keep as ``eval_history`` for training-curve figures;
 * :class:`EpisodeRecorder` — ``(timestep, return, outcome)`` of every training episode (Monitor's info);
 * :class:`LossRecorder` — the actor and critic losses of every update that changed the actor (Fig. 6's
-  loss curves in ch06), for SB3 ``SAC``, ``TD3`` and subclasses.
+  loss curves in ch06), for SB3 ``SAC``, ``TD3`` and subclasses;
+* :class:`ProbeRecorder` — every ``every`` timesteps a chapter's probe of an off-policy model (ch02: the TD
+  loss and max Q on a fixed replay batch), and a copy of the weights at one timestep (restored at the end).
 """
 
 from __future__ import annotations
@@ -153,3 +155,49 @@ class LossRecorder(BaseCallback):
     def _on_training_end(self) -> None:
         # the update after the last step of a learn() call: SB3 starts a new logger at the next call
         self._record()
+
+
+class ProbeRecorder(BaseCallback):
+    """Every ``every`` timesteps: ``probe(model, t)`` recorded as ``(t, *values)``; at ``keep_at`` a copy of
+    the policy weights.
+
+    Args:
+        probe: ``probe(model, timestep) -> tuple of floats`` (e.g. ch02's TD loss and mean max Q on a replay
+            batch drawn with seed ``timestep``); called only once the replay buffer holds more than
+            ``model.learning_starts`` transitions (an off-policy model).
+        every: probe at timesteps that are multiples of ``every``.
+        keep_at: the timestep whose policy weights are copied into ``kept`` (``None``: none).
+        desc, progress: a tqdm bar over the ``total_timesteps`` of the ``learn`` call (``progress=False`` hides it).
+        restore: load ``kept`` back into the policy when training ends (``False``: a run trained in chunks
+            restores them once, at its end).
+
+    ``history`` is the list of ``(timestep, *probe values)``; ``kept`` the state dict or ``None``.
+    """
+
+    def __init__(self, probe: Callable[[Any, int], tuple[float, ...]], every: int, keep_at: int | None = None,
+                 desc: str = "training", progress: bool = False, restore: bool = True) -> None:
+        super().__init__()
+        self.probe, self.every, self.keep_at = probe, int(every), keep_at
+        self.desc, self.progress, self.restore = desc, progress, restore
+        self.history: list[tuple[float, ...]] = []
+        self.kept: dict | None = None
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=self.locals.get("total_timesteps", 0), desc=self.desc, disable=not self.progress,
+                        leave=False)
+
+    def _on_step(self) -> bool:
+        self.bar.update(1)
+        t = self.num_timesteps
+        if t % self.every == 0 and self.model.replay_buffer.size() > self.model.learning_starts:
+            self.history.append((t, *self.probe(self.model, t)))
+        if t == self.keep_at:
+            self.kept = copy.deepcopy(self.model.policy.state_dict())
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+        if self.kept is not None and self.restore:
+            self.model.policy.load_state_dict(self.kept)

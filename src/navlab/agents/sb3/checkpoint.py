@@ -3,19 +3,21 @@
 A paper-scale run takes hours; it is trained in chunks and after each chunk the model (``.zip``, without the
 buffer) and the replay buffer (``_replay.pkl``) are written atomically, so a session that ends loses at most
 one chunk. :func:`run_lock` keeps two processes from training the same run folder. Chapter 05's DDPG runs and
-chapter 06's SAC / TD3 / SaferSAC runs use both.
+chapter 06's SAC / TD3 / SaferSAC runs use both. :func:`rolled_back` is the in-memory counterpart: gradient
+steps taken inside it leave no trace (chapter 02 reads SB3's own DQN loss on a given batch that way).
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 from pathlib import Path
 from typing import Any, Iterator
 
 from navlab.fileio import atomic_save
 
 __all__ = ["run_lock", "save_checkpoint", "replay_path", "RunProgressSchedule", "read_run_state", "load_checkpoint",
-           "end_chunk"]
+           "end_chunk", "rolled_back"]
 
 
 @contextlib.contextmanager
@@ -123,3 +125,28 @@ def end_chunk(model: Any, folder: str | Path, state: dict[str, Any], last: bool)
     atomic_write_text(folder / STATE, json.dumps(state) + "\n")
     if last and replay_path(folder / LATEST).exists():
         replay_path(folder / LATEST).unlink()
+
+
+@contextlib.contextmanager
+def rolled_back(model: Any) -> Iterator[Any]:
+    """Train ``model`` inside the block and leave no trace: on exit its policy weights (online and target
+    networks), optimizer state, update counter and logger are those it had on entry (also after an error).
+
+    The update counter is SB3's private ``_n_updates`` (2.x ``OffPolicyAlgorithm`` / ``OnPolicyAlgorithm``:
+    ``train()`` adds its gradient steps to it and logs it as ``train/n_updates``; TD3 also times its delayed
+    actor updates by it); it has no public setter, so it is read and written here only. The logger is read as
+    ``_logger`` (the public ``model.logger`` raises before ``learn`` or ``set_logger`` gave the model one) and
+    put back with the public ``set_logger``. Yields ``model``.
+    """
+    policy_state = copy.deepcopy(model.policy.state_dict())
+    opt_state = copy.deepcopy(model.policy.optimizer.state_dict())
+    n_updates = model._n_updates
+    old_logger = getattr(model, "_logger", None)
+    try:
+        yield model
+    finally:
+        model.policy.load_state_dict(policy_state)
+        model.policy.optimizer.load_state_dict(opt_state)
+        model._n_updates = n_updates
+        if old_logger is not None:
+            model.set_logger(old_logger)
