@@ -1,6 +1,6 @@
-"""The course: every assignment builds, its solution gets full marks, its student copy runs and
-scores without crashing, and no hidden test or solution leaks into the student copy (issue 5's CI
-steps 1-5). Plus unit tests of navlab.course's helpers.
+"""The course: every assignment builds, its solution gets full marks, its student copy runs (with and
+without otter), a named wrong submission scores below full marks, and no hidden test or solution leaks
+into the student copy (the CI steps of issues 5 and 22). Plus unit tests of navlab.course's helpers.
 
 The end-to-end test builds into a temporary folder (not course/_build) and runs at the budget of
 the environment (``make test`` sets smoke).
@@ -18,13 +18,27 @@ import numpy as np
 import pytest
 
 from navlab import course
+from navlab.course.leaks import hidden_test_outcomes
 from navlab.agents.tabular import expected_sarsa, expected_sarsa_target, q_learning, sarsa
 from navlab.envs import GridWorld
 
 # otter-grader comes with the `course` extra, which `make test` installs; without it the end-to-end
 # tests fail with navlab.course's message saying so (deliberately not skipped: CI must grade).
 
-ASSIGNMENTS = ["a1_tabular_control", "a2_reward_design"]
+ASSIGNMENTS = ["a1_tabular_control", "a2_reward_design", "a3_dqn", "a4_actor_critic", "a5_servoing"]
+
+#: One named wrong submission per assignment, graded end to end by the autograder: the worked solution with one
+#: plausible mistake, ``(solution line, mistaken line, the question that must lose points)``.
+WRONG_SUBMISSIONS = {
+    "a1_tabular_control": ("target = r if terminated else r + gamma * q[s_next, a_next]",
+                           "target = r + gamma * q[s_next, a_next]", None),  # bootstraps after the cliff
+    "a2_reward_design": ("return -config.gamma_oa * np.sum(np.exp(-((d / config.beta) ** 4)), axis=-1)",
+                         "return -config.gamma_oa * np.sum(np.exp(-((d / config.beta) ** 2)), axis=-1)", None),
+    "a3_dqn": ("next_q = target_net(next_obs)", "next_q = q_net(next_obs)", "q2_td_loss"),
+    "a4_actor_critic": ("advantages = returns - values.detach()", "advantages = returns - values", "q2_losses"),
+    "a5_servoing": ("critic_target(next_obs, actor_target(next_obs))", "critic_target(next_obs, actor(next_obs))",
+                    "q4_critic_loss"),
+}
 
 # nbclient's traitlets, not ours
 pytestmark = pytest.mark.filterwarnings("ignore:Traits should be given as instances:DeprecationWarning")
@@ -107,12 +121,21 @@ def test_assignment_builds_grades_and_hides_its_answers(name, tmp_path):
               for c in nb.cells if c.cell_type == "code" and "grader.check(" in c.source]
     assert checks and all("public tests skipped" in t for t in checks), checks
 
-    # 4. the student copy goes through the autograder and scores, below full marks
-    student = course.grade(built.student, built.autograder)
-    times["grade student copy"] = student.seconds
-    assert set(student.questions) == set(solution.questions)
-    assert student.max_score == solution.max_score
-    assert 0 <= student.score < student.max_score
+    # 4. a named wrong submission (the solution with one plausible mistake) goes through the autograder and scores
+    #    below full marks, on the question the mistake is in. (Grading the blank student copy as well would add
+    #    one more otter run per assignment; step 3 already runs that copy top to bottom.)
+    right, mistaken, question = WRONG_SUBMISSIONS[name]
+    wrong = nbformat.read(built.solution, as_version=4)
+    hits = [c for c in wrong.cells if c.cell_type == "code" and right in c.source]
+    assert len(hits) == 1, f"{name}: the line {right!r} is not in exactly one solution cell"
+    hits[0].source = hits[0].source.replace(right, mistaken)
+    nbformat.write(wrong, tmp_path / f"{name}.ipynb")
+    report = course.grade(tmp_path / f"{name}.ipynb", built.autograder)
+    times["grade wrong submission"] = report.seconds
+    assert set(report.questions) == set(solution.questions) and report.max_score == solution.max_score
+    assert 0 <= report.score < report.max_score, report.summary()
+    lost = [q for q, (got, best) in report.questions.items() if got < best]
+    assert lost and (question is None or question in lost), (lost, report.summary())
 
     # 5. no hidden test, no solution in the student copy (cells, otter metadata, other files)
     assert course.check_student_copy(built) == []
@@ -228,16 +251,7 @@ def test_student_copy_runs_without_otter(monkeypatch, capsys):
 # ------------------------------------------------------------------------------ the hidden tests can fail
 def _outcomes(name, question, namespace):
     """Pass (True) / fail (False) of each hidden test of ``question`` on ``namespace``."""
-    results = []
-    for hidden, source in course.master_tests(course.master_notebook(name))[question]:
-        if not hidden:
-            continue
-        try:
-            course.run_master_test(source, namespace)
-            results.append(True)
-        except Exception:
-            results.append(False)
-    return results
+    return hidden_test_outcomes(course.master_notebook(name), question, namespace)
 
 
 def test_a1_hidden_tests_pass_the_reference_and_catch_wrong_updates():

@@ -45,10 +45,10 @@ def test_leak_check_catches_a_solution_pasted_into_a_student_notebook(tmp_path):
     nb_path = tmp_path / "03_dqn_vs_a2c_connectivity.ipynb"
     shutil.copy(f.parents[2] / "notebooks" / nb_path.name, nb_path)
     nb = nbformat.read(str(nb_path), as_version=4)
-    nb.cells.append(nbformat.v4.new_code_cell(_solutions(f.stem)["Exercise 4"].solution))
+    nb.cells.append(nbformat.v4.new_code_cell(_solutions(f.stem)["Exercise 2"].solution))  # DQN's TD loss
     nbformat.write(nb, str(nb_path))
     leaks = check_chapter_notebook(f, notebooks_dir=tmp_path)
-    assert leaks and all("Exercise 4" in line for line in leaks)
+    assert leaks and all("Exercise 2" in line for line in leaks)
 
 
 def test_a_marker_that_is_not_unique_is_refused(tmp_path):
@@ -88,9 +88,9 @@ def test_chapter_03_solutions_pass_their_checks():
 
     s = _solutions("03_dqn_vs_a2c_connectivity")
     assert "correct" in ex.check_broken_line(_define(s["Exercise 1"].solution)["BROKEN_LINE"], start=0)
-    assert "correct" in ex.check_nlos_drop(_define(s["Exercise 2"].solution)["NLOS_DROP_DB"])
-    assert "correct" in ex.check_dqn_td_loss(_define(s["Exercise 4"].solution)["dqn_td_loss"], dqn_fixed_batch())
-    ns = _define(s["Exercise 5"].solution)
+    assert "correct" in ex.check_dqn_td_loss(_define(s["Exercise 2"].solution)["dqn_td_loss"], dqn_fixed_batch())
+    assert "correct" in ex.check_nlos_drop(_define(s["Exercise 4"].solution)["NLOS_DROP_DB"])
+    ns = _define(s["Exercise 3"].solution)
     rollout = a2c_fixed_rollout()
     assert "correct" in ex.check_a2c_advantages(ns["a2c_advantages"], rollout)
     assert "correct" in ex.check_a2c_losses(ns["a2c_losses"], rollout)
@@ -101,25 +101,86 @@ def test_chapter_04_solutions_pass_their_checks():
     from navlab.experiments.ch04 import ppo_fixed_batch
 
     s = _solutions("04_ppo_reward_tradeoffs_usv")
-    assert ex.check_penalty_balance(_define(s["Exercise 1"].solution)["gamma_oa_answer"]).startswith("correct")
-    ns = _define(s["Exercise 4"].solution, exercises=ex)
+    ns = _define(s["Exercise 1"].solution, exercises=ex)
     assert ex.check_gae(ns["gae"]).startswith("correct")
-    ns = _define(s["Exercise 5"].solution)
+    ns = _define(s["Exercise 2"].solution)
     assert ex.check_clipped_surrogate(ns["clipped_surrogate"], ppo_fixed_batch()).startswith("correct")
+    assert ex.check_penalty_balance(_define(s["Exercise 3"].solution)["gamma_oa_answer"]).startswith("correct")
+
+
+def _ch04_ca1_summaries(budget):
+    """``summaries["CA1"]`` as notebook 04 builds it at ``budget``: the CA1 grid's evaluations, read from the
+    evaluation cache beside the shipped agents (as the notebook's ``ch04.run(..., cache="read")`` does)."""
+    from navlab.experiments import ch04
+
+    seeds = ch04.scenario_seeds("CA1", ch04.default_seeds(budget), budget=budget)
+    return {"CA1": ch04.summarise(ch04.evaluate_grid("CA1", seeds, budget, progress=False, n_jobs=1, cache="read"))}
+
+
+@pytest.mark.parametrize("budget", ["smoke", "quick"])
+def test_chapter_04_weights_and_prediction_solutions_pass_at_smoke_and_quick(budget):
+    """Exercises 4 and 5 of notebook 04 are graded on the shipped agents: their worked solutions pass outright at
+    the CI budget and at the classroom one (no ``raises-exception``), on the data the notebook computes."""
+    import torch
+
+    from navlab.envs.usv import RewardConfig
+    from navlab.exercises import ch04 as ex
+    from navlab.experiments import ch04
+
+    torch.set_num_threads(1)
+    s = _solutions("04_ppo_reward_tradeoffs_usv")
+    summaries = _ch04_ca1_summaries(budget)
+    choice = _define(s["Exercise 4"].solution, summaries=summaries)["MY_CA1_CHOICE"]
+    assert ex.check_ca1_choice(choice, summaries["CA1"]).startswith("correct")
+    prediction = _define(s["Exercise 5"].solution, summaries=summaries)["MY_PREDICTION"]
+    n_grade = max(ch04.CONFIG.eval_episodes(budget), 200)  # the notebook's N_GRADE
+    _, ep = ch04.reward_episodes(RewardConfig(gamma_oa=0.3, gamma_tc=0.05), "CA1", seed=0, budget=budget,
+                                 n_episodes=n_grade)
+    assert ex.check_prediction_band(prediction, ep).startswith("within")
+
+
+def test_ch04_choice_check_rejects_every_agent_but_the_best_lower_bound():
+    """On the quick data, only the highest Wilson lower bound passes; the runners-up (whose intervals overlap
+    the winner's) and a high rate over few episodes are refused, and a wrong answer is not told the winner."""
+    from navlab.exercises import ch04 as ex
+
+    summary = _ch04_ca1_summaries("quick")["CA1"]
+    choice = _define(_solutions("04_ppo_reward_tradeoffs_usv")["Exercise 4"].solution, summaries={"CA1": summary})
+    best = choice["MY_CA1_CHOICE"]
+    for name in sorted(set(summary["name"]) - {best}):
+        with pytest.raises(AssertionError) as err:
+            ex.check_ca1_choice(name, summary)
+        assert best not in str(err.value)
+    lucky = summary.copy()
+    lucky.loc[len(lucky)] = {**summary.iloc[0].to_dict(), "name": "C_9_9", "target_reached": 100.0, "episodes": 5}
+    with pytest.raises(AssertionError, match="not the highest"):  # 5/5: a lower bound of 57 %
+        ex.check_ca1_choice("C_9_9", lucky)
+
+
+def test_no_worked_solution_hides_a_failure():
+    """A worked solution must pass its check outright: no solution cell is tagged ``raises-exception``."""
+    tagged = [(f.name, s.exercise) for f in solution_files() for s in load_solutions(f) if "raises-exception" in s.tags]
+    assert tagged == []
 
 
 def test_tags_reach_the_solution_cell(tmp_path):
-    path = build_solution_notebook(SOLUTIONS_DIR / "04_ppo_reward_tradeoffs_usv.yml", tmp_path)
+    """The ``tags`` of a solutions entry reach the solution cell (for tags other than raises-exception, e.g. a
+    cell an instructor hides); shown on a copy of chapter 04's file with a tag added."""
+    src = SOLUTIONS_DIR / "04_ppo_reward_tradeoffs_usv.yml"
+    tagged = tmp_path / src.name
+    tagged.write_text(src.read_text().replace('  marker: "MY_CA1_CHOICE = None"\n',
+                                              '  marker: "MY_CA1_CHOICE = None"\n  tags: [hide-input]\n'))
+    path = build_solution_notebook(tagged, tmp_path / "out")
     nb = nbformat.read(str(path), as_version=4)
     cell = [c for c in nb.cells if c.cell_type == "code" and "MY_CA1_CHOICE = max(lower" in c.source]
-    assert len(cell) == 1 and "raises-exception" in cell[0].metadata["tags"]
+    assert len(cell) == 1 and "hide-input" in cell[0].metadata["tags"]
 
 
 def test_chapter_03_placement_solution_passes_its_check():
-    """The worked search of Exercise 3, run on the shipped agents (a few flights), finds an accepted placement."""
+    """The worked search of Exercise 5, run on the shipped agents (a few flights), finds an accepted placement."""
     from navlab.exercises import ch03 as ex
 
-    code = _solutions("03_dqn_vs_a2c_connectivity")["Exercise 3"].solution
+    code = _solutions("03_dqn_vs_a2c_connectivity")["Exercise 5"].solution
     ns = _define(code, disagreement=ex.disagreement)
     assert "correct" in ex.check_disagreement(ns["PLACEMENT"])
 
@@ -232,22 +293,25 @@ def test_chapter_06_student_templates_are_unanswered_and_their_checks_say_so():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("stem", ["02_dqn_depth_images", "05_ddpg_ibvs", "06_safersac"])
-def test_new_solution_notebooks_run_at_smoke_and_every_check_passes(tmp_path, stem, monkeypatch):
-    """The instructor copy runs top to bottom at smoke; no check says "not attempted" or fails."""
+@pytest.mark.parametrize("stem, budget", [("02_dqn_depth_images", "smoke"), ("04_ppo_reward_tradeoffs_usv", "smoke"),
+                                          ("04_ppo_reward_tradeoffs_usv", "quick"), ("05_ddpg_ibvs", "smoke"),
+                                          ("06_safersac", "smoke")])
+def test_new_solution_notebooks_run_and_every_check_passes(tmp_path, stem, budget, monkeypatch):
+    """The instructor copy runs top to bottom (04 also at quick, the classroom budget); no check says
+    "not attempted" or fails."""
     from nbclient import NotebookClient
 
     from navlab.paths import REPO_ROOT
 
-    monkeypatch.setenv("NAVLAB_BUDGET", "smoke")
+    monkeypatch.setenv("NAVLAB_BUDGET", budget)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(str(build_solution_notebook(SOLUTIONS_DIR / f"{stem}.yml", tmp_path)), as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
+    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
     printed = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
                         if o.get("output_type") == "stream")
     assert "not attempted" not in printed and "not answered" not in printed
     n_exercises = len(load_solutions(SOLUTIONS_DIR / f"{stem}.yml"))
-    verdicts = [ln for ln in printed.splitlines() if re.match(r"(correct|right|matches)\b", ln)]  # not "corrected, θ"
+    verdicts = [ln for ln in printed.splitlines() if re.match(r"(correct|right|matches|within the band)\b", ln)]  # not "corrected, θ"
     assert len(verdicts) >= n_exercises, printed
 
 

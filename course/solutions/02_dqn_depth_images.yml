@@ -11,7 +11,7 @@
     (the printed form), (i − N/2) (not symmetric: −45 … 27), and radians instead of degrees.
   solution: |
     def my_theta(i, fov_h_deg, n):
-        """θ_i in degrees: the centre of image column i of n, measured from the optical axis (+ = right)."""
+        """ψ_i (the paper's θ_i) in degrees: the centre of image column i of n, measured from the optical axis (+ = right)."""
         cell = fov_h_deg / n            # each of the n columns spans FOV_h / N degrees
         offset = i - (n - 1) / 2        # column index counted from the middle column: −2 … 2 for N = 5
         return cell * offset            # corrected Eq. 11: (FOV_h / N)·(i − (N − 1)/2)
@@ -19,9 +19,9 @@
   marker: "def my_dqn_loss(q, q_next_target, actions, rewards, dones, gamma):"
   mode: function
   notes: |
-    Three steps, each one line. (1) Q(s_b, a_b; θ): pick, in each row of the **online** net's output, the
+    Three steps, each one line. (1) Q_φ(s_b, a_b): pick, in each row of the **online** net's output, the
     column of the action taken (fancy indexing with `np.arange(B)`). (2) The TD target from the **target**
-    net: y = r + γ (1 − d) max_a' Q(s', a'; θ⁻); a collision (d = 1) ends the flight, so nothing is
+    net: y = r + γ (1 − d) max_a' Q_φ̄(s', a') (the paper's θ⁻); a collision (d = 1) ends the flight, so nothing is
     bootstrapped after it — the batch holds at least two such transitions. (3) SB3's Huber loss (smooth L1,
     δ = 1) of the difference, averaged over the batch. Wrong answers the check rejects: the square error of
     Eq. 3 (the paper's, not SB3's), bootstrapping after a collision, max over Q(s, ·) instead of the action
@@ -31,7 +31,7 @@
   solution: |
     def my_dqn_loss(q, q_next_target, actions, rewards, dones, gamma):
         """Mean Huber loss between Q(s, a) of the online net and the target net's TD target (a float)."""
-        q_sa = q[np.arange(len(actions)), actions]                               # Q(s_b, a_b; θ) of the action taken
+        q_sa = q[np.arange(len(actions)), actions]                               # Q_φ(s_b, a_b) of the action taken
         y = rewards + gamma * (1.0 - dones) * q_next_target.max(axis=1)         # TD target; no bootstrap after a collision
         err = q_sa - y
         huber = np.where(np.abs(err) < 1.0, 0.5 * err ** 2, np.abs(err) - 0.5)  # smooth L1, δ = 1, as SB3

@@ -25,8 +25,8 @@
   marker: "def my_critic_target(model, rewards, next_obs, dones):"
   mode: cell
   notes: |
-    y = r + γ (1 − d) Q′(s′, μ′(s′)): both networks are the **target** copies (`actor_target`,
-    `critic_target`), which trail the learned ones (τ = 0.001) so that the regression target does not move
+    y = r + γ (1 − d) Q_φ̄(s′, μ_θ̄(s′)) (the paper's Q′, μ′): both networks are the **target** copies (`actor_target`,
+    `critic_target`), which trail the learned ones (soft update τ = 0.001) so that the regression target does not move
     with every gradient step. The actor's output is a tanh in [−1, 1], the scale on which the critic was
     trained, so it goes into the critic unchanged (do not rescale it to ±0.5 m/s). SB3 builds DDPG from TD3
     with a single critic, so `critic_target` returns a tuple of one (n, 1) tensor; taking the minimum over the
@@ -35,9 +35,9 @@
     terminal transition.
   solution: |
     def my_critic_target(model, rewards, next_obs, dones):
-        """DDPG's regression target y = r + γ(1 − d)·Q′(s′, μ′(s′)), shape (n,)."""
+        """DDPG's regression target y = r + γ(1 − d)·Q_φ̄(s′, μ_θ̄(s′)), shape (n,)."""
         with torch.no_grad():                                     # a target, not something to differentiate
             s_next = torch.as_tensor(np.asarray(next_obs, dtype=np.float32))
-            a_next = model.actor_target(s_next)                   # μ′(s′): tanh action in [−1, 1]
-            q_next = torch.cat(model.critic_target(s_next, a_next), dim=1).min(dim=1).values.numpy()  # Q′(s′, μ′(s′))
+            a_next = model.actor_target(s_next)                   # μ_θ̄(s′): tanh action in [−1, 1]
+            q_next = torch.cat(model.critic_target(s_next, a_next), dim=1).min(dim=1).values.numpy()  # Q_φ̄(s′, μ_θ̄(s′))
         return np.asarray(rewards, dtype=float) + model.gamma * (1.0 - np.asarray(dones, dtype=float)) * q_next

@@ -17,6 +17,7 @@
   marker: "def my_bounds(d_min, rho_left, rho_right, theta_obs, dt, v_base=(0.5, 5.0), omega_base=math.pi / 6):"
   mode: function
   notes: |
+    In the paper's symbols, as below: θ_obs is the notebook's d_obs, ε its d_safe, J its J_AASP.
     Eq. 9 maximises J = (r_v + r_ψ)·φ with φ = 1 − d_min/θ_obs. Every term is **linear** in the unknowns
     (v_max, ω_min, ω_max), so each unknown goes to the end of its interval that its coefficient in J favours:
     the coefficient of v_max is −φ/v_base,max ≤ 0, so v_max drops to its floor 0.5·v_base,max (2.5 m/s with

@@ -17,6 +17,20 @@ The package has one module per job:
   :func:`evaluate_pretrained`, :func:`pretrained_grid_table`, :func:`term_is_implemented`,
   :func:`shaped_env`, :func:`finetune_with_term` and its control run :func:`finetune_control` (the wrapper is
   :class:`navlab.envs.wrappers.ShapedReward`);
+* :mod:`navlab.course.grading` — what the training-graded assignments share:
+  :class:`TrainingTarget` (a student's training result over seeds against a threshold, by
+  :func:`navlab.claims.above`) and :func:`own_code_problems` (an answer must not be the kit's);
+* :mod:`navlab.course.a3_dqn` — what A3 (DQN on chapter 02's forest) calls: :func:`a3_env`,
+  :class:`DQNSettings`, :data:`A3_SETTINGS`, :func:`make_q_network`, :func:`obs_tensor`,
+  :func:`evaluate_q_network`, :func:`random_policy_returns`, :data:`A3_TARGET`, :func:`grade_dqn_training`;
+* :mod:`navlab.course.a4_actor_critic` — what A4 (actor-critic on chapter 03's city) calls:
+  :func:`a4_env`, :class:`A2CSettings`, :data:`A4_SETTINGS`, :func:`make_actor`, :func:`make_critic`,
+  :func:`evaluate_actor`, :func:`random_policy_score`, :data:`A4_TARGET`, :func:`grade_a2c_training`;
+* :mod:`navlab.course.a5_servoing` — what A5 (classic IBVS and DDPG on chapter 05's servo world)
+  calls: :data:`A5_GAINS`, :data:`A5_STEP_STARTS`, :data:`A5_MAX_PO`, :data:`A5_BAND`,
+  :func:`step_response` (part 1); :func:`a5_env`, :class:`DDPGSettings`, :data:`A5_SETTINGS`,
+  :func:`make_servo_actor`, :func:`make_servo_critic`, :func:`evaluate_servo_actor`,
+  :func:`servo_random_score`, :data:`A5_TARGET`, :func:`grade_ddpg_training` (part 2);
 * :mod:`navlab.course.command` — the command line::
 
     python -m navlab.course build [--out course/_build] [--run-tests] [NAME ...]
@@ -45,7 +59,18 @@ from navlab.course.a2_reward_design import (
     shaped_env,
     term_is_implemented,
 )
+from navlab.course.a3_dqn import (A3_ENV, A3_EVAL_STARTS, A3_SETTINGS, A3_TARGET, DQNSettings, a3_env,
+                                  evaluate_q_network, grade_dqn_training, make_q_network, obs_tensor,
+                                  random_policy_returns)
+from navlab.course.a4_actor_critic import (A4_EVAL_EPISODES, A4_OMEGA, A4_SETTINGS, A4_TARGET, A2CSettings, a4_env,
+                                           evaluate_actor, grade_a2c_training, make_actor, make_critic,
+                                           random_policy_score)
+from navlab.course.a5_servoing import (A5_BAND, A5_ENV, A5_EVAL_STARTS, A5_GAINS, A5_MAX_PO, A5_SETTINGS,
+                                       A5_STEP_SECONDS, A5_STEP_STARTS, A5_TARGET, DDPGSettings, a5_env,
+                                       evaluate_servo_actor, grade_ddpg_training, make_servo_actor,
+                                       make_servo_critic, servo_random_score, step_response)
 from navlab.course.command import main
+from navlab.course.grading import TrainingTarget, own_code_problems
 from navlab.course.leaks import MasterCell, check_student_copy, master_secrets, master_tests, run_master_test, walk_master
 from navlab.course.otter_tools import (
     ASSIGNMENTS_DIR,
@@ -72,4 +97,14 @@ __all__ = [
     "master_secrets", "master_tests", "notebook_grader", "parse_results", "pretrained_grid_table", "run_master_test",
     "safe_path_effect", "finetune_control",
     "shaped_env", "term_is_implemented", "train_with_update", "walk_master",
+    # A3, A4 and what they share
+    "A3_ENV", "A3_EVAL_STARTS", "A3_SETTINGS", "A3_TARGET", "DQNSettings", "a3_env", "evaluate_q_network",
+    "grade_dqn_training", "make_q_network", "obs_tensor", "random_policy_returns",
+    "A4_EVAL_EPISODES", "A4_OMEGA", "A4_SETTINGS", "A4_TARGET", "A2CSettings", "a4_env", "evaluate_actor",
+    "grade_a2c_training", "make_actor", "make_critic", "random_policy_score",
+    "TrainingTarget", "own_code_problems",
+    # A5
+    "A5_BAND", "A5_ENV", "A5_EVAL_STARTS", "A5_GAINS", "A5_MAX_PO", "A5_SETTINGS", "A5_STEP_SECONDS",
+    "A5_STEP_STARTS", "A5_TARGET", "DDPGSettings", "a5_env", "evaluate_servo_actor", "grade_ddpg_training",
+    "make_servo_actor", "make_servo_critic", "servo_random_score", "step_response",
 ]

@@ -1,4 +1,5 @@
-"""``python -m navlab.course`` (and ``navlab course``): build, grade or leak-check the assignments."""
+"""``python -m navlab.course`` (and ``navlab course``): build, grade or leak-check the assignments, and write the
+student release."""
 
 from __future__ import annotations
 
@@ -36,6 +37,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     c = sub.add_parser("check", help="check that a built student copy leaks no hidden test or solution")
     c.add_argument("name")
     c.add_argument("--build", default=str(BUILD_DIR))
+    r = sub.add_parser("release", help="write the student release: the tree a class clones (no masters, hidden "
+                       "tests or solutions), leak-checked")
+    r.add_argument("--out", required=True, help="a new or empty folder")
+    r.add_argument("--build", default=None, help="use assignments already built there (default: build afresh)")
     s = sub.add_parser("solutions", help="build the chapter notebooks' worked solutions and leak-check notebooks/")
     s.add_argument("--out", default=str(BUILD_DIR / "solutions"), help="folder (default course/_build/solutions)")
     args = p.parse_args(argv)
@@ -48,6 +53,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             report = grade(args.submission, built.autograder, out_dir=args.out)
             print(report.summary())
             print(f"graded in {report.seconds:.1f} s; results.json in {Path(args.out).resolve()}")
+            return 0
+        if args.command == "release":
+            from navlab.course.release import release
+
+            print(release(args.out, build=args.build).summary())
             return 0
         if args.command == "solutions":
             from navlab.course.solutions import build_all

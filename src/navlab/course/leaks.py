@@ -146,6 +146,22 @@ def run_master_test(source: str, namespace: Mapping[str, Any]) -> None:
     fn(**{p: (dict(namespace) if p == "env" else namespace.get(p)) for p in inspect.signature(fn).parameters})
 
 
+def hidden_test_outcomes(master: str | Path, question: str, namespace: Mapping[str, Any]) -> list[bool]:
+    """Pass (True) / fail (False) of each hidden test of ``question`` in ``master`` run against ``namespace``
+    (:func:`run_master_test`): how tests of the kit show a hidden test accepting a solution and rejecting a
+    named wrong answer."""
+    results = []
+    for hidden, source in master_tests(master)[question]:
+        if not hidden:
+            continue
+        try:
+            run_master_test(source, namespace)
+            results.append(True)
+        except Exception:  # noqa: BLE001 - any failure of a student's answer is a fail
+            results.append(False)
+    return results
+
+
 def check_student_copy(built: Any) -> list[str]:
     """Problems with a student copy: hidden tests or solution lines that appear in it.
 
