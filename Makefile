@@ -18,7 +18,7 @@ TEST_PATHS ?= tests notebooks
 # JupyterLab refuses to run as root unless told; containers and CI often are root
 LAB_FLAGS ?= $(if $(filter 0,$(shell id -u)),--allow-root)
 
-.PHONY: lab test setup setup-test benchmarks assignments clean-venv
+.PHONY: lab test hub-test report setup setup-test benchmarks assignments clean-venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,11 +28,26 @@ $(VENV)/.stamp-lab: pyproject.toml constraints.txt | $(BIN)/python
 	touch $@
 
 $(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course]'
+	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course,hub]'
 	touch $@ $(VENV)/.stamp-lab
 
+# JupyterHub's proxy (configurable-http-proxy, a Node.js program) for the course hub and tests/deploy/, pinned
+# with its whole dependency tree by deploy/jupyterhub/proxy/package-lock.json, installed into $(VENV)/node.
+# Without npm this only warns: tests/deploy/ then skips (and fails under CI=true, where it must run).
+# (wildcard: the student release copies this Makefile without deploy/, and needs no proxy)
+PROXY_LOCK := $(wildcard deploy/jupyterhub/proxy/package.json deploy/jupyterhub/proxy/package-lock.json)
+$(VENV)/.stamp-proxy: $(PROXY_LOCK) | $(BIN)/python
+	@if command -v npm >/dev/null 2>&1; then \
+		mkdir -p $(VENV)/node && cp $(PROXY_LOCK) $(VENV)/node/ && \
+		echo "npm ci --prefix $(VENV)/node  (configurable-http-proxy)" && \
+		npm ci --prefix $(VENV)/node --no-audit --no-fund && touch $@; \
+	else \
+		echo "make: npm not found, so no configurable-http-proxy: tests/deploy/ (the course hub) will be skipped," \
+		     "or fail under CI=true; install Node.js >= 20 with npm, then run make setup-test again"; \
+	fi
+
 setup: $(VENV)/.stamp-lab
-setup-test: $(VENV)/.stamp-test
+setup-test: $(VENV)/.stamp-test $(if $(PROXY_LOCK),$(VENV)/.stamp-proxy)
 
 # jupyter-config/ holds the kit's JupyterLab settings (no news pop-up, no update check). It is added to
 # JUPYTER_CONFIG_PATH, so the user's own ~/.jupyter settings still apply and win.
@@ -42,8 +57,19 @@ lab: setup
 	$(LAB_ENV) $(BIN)/jupyter lab $(LAB_FLAGS) notebooks/
 
 test: setup-test
-	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) \
+	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --durations=20 \
 		--nbmake --nbmake-timeout=$(CELL_TIMEOUT) --timeout=$(TEST_TIMEOUT) $(TEST_PATHS)
+
+# the course hub for real (deploy/jupyterhub/): JupyterHub, nbgitpuller and two students in chromium; it
+# saves results/screenshots/hub_two_students.png (make test runs it too, as part of tests/)
+# the committed paper-scale report: shipped agents only, nothing trained (tests/test_report_committed.py checks it
+# is not older than data/pretrained/); chapters without their full agents are marked "not run at full"
+report: setup-test
+	MPLBACKEND=Agg $(BIN)/navlab report --budget full --no-train --out docs/report --results results/report-full
+
+hub-test: setup-test
+	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -p no:xdist -rP --durations=5 \
+		--timeout=$(TEST_TIMEOUT) tests/deploy
 
 # the course's autograded assignments: otter assign -> course/_build/<name>/{student,autograder}
 # (git ignores course/_build; tests/test_course.py builds and grades them itself during `make test`)

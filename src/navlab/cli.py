@@ -6,7 +6,9 @@
     navlab train ch03 --budget quick --seed 0-2 --ship     # into data/pretrained/ch03 (the kit's)
     navlab sweep ch04 --budget full --seeds 0-2 --n-jobs 2 [--backend ray --address auto] [--set key=value]
     navlab report --budget smoke --out results/report
+    navlab report --budget full --no-train --out docs/report   # shipped agents only (make report)
     navlab course build --out course/_build
+    navlab course release --out ../navlab-student       # the tree a class clones (no masters, no solutions)
 
 Errors (unknown experiment, unknown budget, bad seeds, an output path that cannot be written)
 exit with status 2 and one clear line.
@@ -73,11 +75,15 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="results/report", help="output folder (default: results/report)")
     rp.add_argument("--results", default="results", help="where run results are reused from (default: results)")
     rp.add_argument("--only", default=None, help="comma-separated chapters (default: all registered)")
+    rp.add_argument("--no-train", action="store_true",
+                    help="fly the kit's shipped agents only; a chapter that would have to train is marked "
+                         "'not run at <budget>' (what docs/report/ is built with: make report)")
     rp.add_argument("--no-progress", action="store_true")
-    co = sub.add_parser("course", help="build, grade or check the course's assignments (needs navlab[course])",
+    co = sub.add_parser("course", help="build, grade or check the course's assignments, or write the student release "
+                        "(needs navlab[course])",
                         description="Passed on to `python -m navlab.course`: build [names] [--out DIR], "
-                                    "grade SUBMISSION --assignment NAME, check NAME.")
-    co.add_argument("rest", nargs=argparse.REMAINDER, help="build | grade | check and their options")
+                                    "grade SUBMISSION --assignment NAME, check NAME, release --out DIR.")
+    co.add_argument("rest", nargs=argparse.REMAINDER, help="build | grade | check | release and their options")
     return p
 
 
@@ -186,7 +192,7 @@ def _report(args: argparse.Namespace) -> int:
             get(name)
     ensure_writable_dir(args.out)
     paths = build_report(budget=budget, out=args.out, results=args.results, only=only,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, train=not args.no_train)
     for path in paths:
         print(f"wrote {path}")
     return 0

@@ -32,13 +32,16 @@ replace an agent trained at a larger budget with one of a smaller budget unless 
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
 import os
 import re
+import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from navlab.budget import BUDGETS
 from navlab.fileio import atomic_save, atomic_write_text, to_jsonable
@@ -54,6 +57,64 @@ class PretrainedMismatchError(ValueError):
 
 class PretrainedBudgetError(ValueError):
     """Saving would replace an agent of a larger budget with one of a smaller budget."""
+
+
+class NotShippedError(RuntimeError):
+    """An agent is needed that the kit does not ship at this budget, and training is switched off
+    (:func:`no_training`, ``$NAVLAB_NO_TRAIN``)."""
+
+
+#: ``NAVLAB_NO_TRAIN=1``: fly shipped agents only; an agent that would have to be trained raises :class:`NotShippedError`.
+NO_TRAIN_ENV = "NAVLAB_NO_TRAIN"
+
+
+def training_allowed() -> bool:
+    """False under :func:`no_training` (``$NAVLAB_NO_TRAIN`` set to ``1``/``true``/``yes``)."""
+    return os.environ.get(NO_TRAIN_ENV, "").strip().lower() not in {"1", "true", "yes"}
+
+
+def check_training_allowed(chapter: str, name: str, budget: str) -> None:
+    """Raise :class:`NotShippedError` naming the agent and the command that trains it when training is off.
+
+    Every place that is about to train an agent calls this first (:func:`get_or_train` does)."""
+    if not training_allowed():
+        raise NotShippedError(
+            f"{chapter}: agent {name!r} is not shipped at budget {budget!r} and training is off ({NO_TRAIN_ENV}=1); "
+            f"`navlab train {chapter} --budget {budget} --ship` trains it")
+
+
+@contextmanager
+def no_training() -> Iterator[None]:
+    """Inside: only the kit's shipped agents are used (the user's own folder is hidden behind an empty one)
+    and any agent that would be trained raises :class:`NotShippedError` instead. The environment variables
+    carry the switch into worker processes; both are restored on exit."""
+    saved = {k: os.environ.get(k) for k in (NO_TRAIN_ENV, "NAVLAB_USER_PRETRAINED")}
+    with tempfile.TemporaryDirectory(prefix="navlab-no-user-agents-") as empty:
+        os.environ[NO_TRAIN_ENV] = "1"
+        os.environ["NAVLAB_USER_PRETRAINED"] = empty
+        try:
+            yield
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+
+
+def shipped_records_hash(chapter: str, budget: str) -> str:
+    """SHA-256 over the records (``<name>.json``) of the agents ``chapter`` ships at ``budget``, in name order:
+    what a committed report built from them is checked against (empty set: the hash of nothing)."""
+    h = hashlib.sha256()
+    folder = shipped_dir(chapter)
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        try:
+            if json.loads(path.read_text()).get("budget") != budget:
+                continue
+        except json.JSONDecodeError:
+            continue
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -308,6 +369,7 @@ def get_or_train(
     if record is not None and BUDGETS.index(record.budget) >= BUDGETS.index(budget) \
             and not diff_params(record.env_params, _normalise(dict(env_params))):
         return load_record_model(record, env_params, env=env), record
+    check_training_allowed(chapter, name, budget)
     model, extra = train_fn()
     path = save_pretrained(model, chapter, name, command=command, seed=seed, budget=budget,
                            env_params=env_params, extra=extra, ship=ship, force=retrain)

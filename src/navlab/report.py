@@ -11,6 +11,14 @@ the page) and ``report.md`` (figures copied beside it into ``figures/``).
 Results are reused from ``results/<chapter>/<budget>/`` (what ``navlab run`` writes by default)
 when they are complete (``meta.json`` + ``claims.csv`` at the same budget); what is missing is run
 with the chapter's default seeds and saved there first.
+
+``train=False`` (``navlab report --no-train``) flies the kit's **shipped** agents only
+(:func:`navlab.pretrained.no_training`): a chapter that would have to train an agent at the budget is
+marked *not run at <budget>* with the agent it lacks and the command that trains it, and nothing is
+trained. Beside the pages it writes ``report.json``: per chapter, whether it ran, its verdict counts,
+and the hash of the agent records it flew (:func:`navlab.pretrained.shipped_records_hash`), which
+``tests/test_report_committed.py`` compares with ``data/pretrained/`` so that the committed full report
+(``docs/report/``, ``make report``) can never lag behind the shipped agents.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from navlab.claims import BY_CONSTRUCTION, HOLDS, INSIDE_NOISE, UNDERPOWERED, wh
 from navlab.experiments.base import Experiment, available, run_experiment
 from navlab.fileio import atomic_dir
 from navlab.papers import citation, citation_text
+from navlab.pretrained import NotShippedError, no_training, shipped_records_hash
 
 #: the summary's extra columns: the two kinds of undetermined, counted apart, and the yes that hold by construction
 WHY_COLUMNS = (INSIDE_NOISE, UNDERPOWERED, BY_CONSTRUCTION)
@@ -54,6 +63,8 @@ class ChapterSection:
     meta: dict
     figures: dict[str, Path] = field(default_factory=dict)
     reused: bool = False
+    not_run: str = ""  # why the chapter was not run at this budget (``train=False`` and an agent not shipped)
+    records_hash: str = ""  # :func:`navlab.pretrained.shipped_records_hash` of the chapter at this budget
 
     def counts(self) -> dict[str, int]:
         return {h: int((self.claims["holds"] == h).sum()) for h in HOLDS}
@@ -75,35 +86,80 @@ def _complete(folder: Path, budget: str) -> bool:
         return False
 
 
-def chapter_section(exp: Experiment, budget: str, results: str | Path = "results", progress: bool = True) -> ChapterSection:
-    """Load (or run and save) ``exp``'s results at ``budget`` and gather what the report shows."""
-    folder = Path(results) / exp.name / budget
-    reused = _complete(folder, budget)
-    if not reused:
-        result = run_experiment(exp, budget, exp.default_seeds(budget), progress=progress)
-        result.save(folder)
-        import matplotlib.pyplot as plt
+def chapter_section(exp: Experiment, budget: str, results: str | Path = "results", progress: bool = True,
+                    train: bool = True) -> ChapterSection:
+    """Load (or run and save) ``exp``'s results at ``budget`` and gather what the report shows.
 
-        plt.close("all")
+    With ``train=False`` saved results are reused only when a ``train=False`` run wrote them from the same shipped
+    agent records (``shipped_agents.json`` beside them holds their hash); otherwise the chapter is run afresh on
+    the shipped agents under :func:`navlab.pretrained.no_training`, and a chapter that lacks one comes back with
+    ``not_run`` saying which (its claims table empty)."""
+    folder = Path(results) / exp.name / budget
+    cit = citation(exp.study)
+    records_hash = shipped_records_hash(exp.name, budget)
+    marker = folder / "shipped_agents.json"  # written by a train=False run: which shipped records it flew
+    if train:
+        reused = _complete(folder, budget)
+    else:
+        try:
+            reused = _complete(folder, budget) and json.loads(marker.read_text()).get("records_hash") == records_hash
+        except (OSError, json.JSONDecodeError):
+            reused = False
+    if not reused:
+        try:
+            if train:
+                result = run_experiment(exp, budget, exp.default_seeds(budget), progress=progress)
+            else:
+                with no_training():
+                    result = run_experiment(exp, budget, exp.default_seeds(budget), progress=progress)
+        except NotShippedError as err:
+            empty = pd.DataFrame(columns=["claim", "paper", "ours", "holds", "evidence"])
+            return ChapterSection(exp.name, exp.title, citation_text(exp.study), cit.get("note", ""), empty,
+                                  {"budget": budget}, not_run=str(err), records_hash=records_hash)
+        finally:
+            import matplotlib.pyplot as plt
+
+            plt.close("all")
+        result.save(folder)
+        if not train:
+            marker.write_text(json.dumps({"records_hash": records_hash}) + "\n")
     meta = json.loads((folder / "meta.json").read_text())
     claims = pd.read_csv(folder / "claims.csv", dtype=str).fillna("")
     names = list(exp.key_figures) or sorted(meta.get("figures", []))
     figures = {n: folder / f"{n}.png" for n in names if (folder / f"{n}.png").exists()}
-    cit = citation(exp.study)
     return ChapterSection(exp.name, exp.title, citation_text(exp.study), cit.get("note", ""), claims, meta,
-                          figures, reused)
+                          figures, reused, records_hash=records_hash)
+
+
+def report_index(sections: Sequence[ChapterSection], budget: str, train: bool) -> dict:
+    """``report.json``: per chapter whether it ran, its verdict counts and the hash of the shipped agent records."""
+    return {"budget": budget, "trained_for_report": train,
+            "chapters": {s.name: {"ran": not s.not_run, "not_run": s.not_run, "counts": s.counts(),
+                                  "why": s.why_counts(), "records_hash": s.records_hash} for s in sections}}
+
+
+def stale_chapters(index: dict, budget: str | None = None) -> list[str]:
+    """Chapters of a written ``report.json`` whose shipped agent records changed since it was built (their
+    :func:`navlab.pretrained.shipped_records_hash` differs), or that it lacks; empty when it is current."""
+    budget = budget or index.get("budget", "full")
+    chapters = index.get("chapters", {})
+    out = [name for name in available() if name not in chapters]
+    out += [name for name, entry in chapters.items() if entry.get("records_hash") != shipped_records_hash(name, budget)]
+    return sorted(set(out))
 
 
 def build_report(budget: str, out: str | Path = "results/report", results: str | Path = "results",
-                 only: Sequence[str] | None = None, progress: bool = True) -> list[Path]:
-    """Write ``report.html`` and ``report.md`` (with ``figures/``) into ``out``; returns their paths."""
+                 only: Sequence[str] | None = None, progress: bool = True, train: bool = True) -> list[Path]:
+    """Write ``report.html``, ``report.md`` (with ``figures/``) and ``report.json`` into ``out``; returns the
+    pages' paths. ``train=False``: shipped agents only, nothing trained (see the module docstring)."""
     t0 = time.perf_counter()
     exps = available()
     names = list(only) if only else list(exps)
-    sections = [chapter_section(exps[n], budget, results, progress) for n in names]
+    sections = [chapter_section(exps[n], budget, results, progress, train=train) for n in names]
     seconds = time.perf_counter() - t0
     out = Path(out)
     with atomic_dir(out) as tmp:
+        (tmp / "report.json").write_text(json.dumps(report_index(sections, budget, train), indent=2) + "\n")
         (tmp / "figures").mkdir()
         md_figs: dict[tuple[str, str], str] = {}
         for s in sections:
@@ -111,8 +167,9 @@ def build_report(budget: str, out: str | Path = "results/report", results: str |
                 rel = f"figures/{s.name}_{fig}.png"
                 shutil.copy(path, tmp / rel)
                 md_figs[(s.name, fig)] = rel
-        (tmp / "report.html").write_text(render_html(sections, budget, seconds))
-        (tmp / "report.md").write_text(render_markdown(sections, budget, seconds, md_figs))
+        command = f"navlab report --budget {budget}" + ("" if train else " --no-train")
+        (tmp / "report.html").write_text(render_html(sections, budget, seconds, command))
+        (tmp / "report.md").write_text(render_markdown(sections, budget, seconds, md_figs, command))
     return [out / "report.html", out / "report.md"]
 
 
@@ -136,7 +193,9 @@ def _run_line(s: ChapterSection) -> str:
 
 
 def _summary_rows(sections: Sequence[ChapterSection]) -> list[list[str]]:
+    budget = lambda s: s.meta.get("budget", "?")  # noqa: E731
     return [[s.name, s.title, *[str(s.counts()[h]) for h in HOLDS], *[str(s.why_counts()[w]) for w in WHY_COLUMNS]]
+            if not s.not_run else [s.name, s.title, *[f"not run at {budget(s)}"] * (len(HOLDS) + len(WHY_COLUMNS))]
             for s in sections]
 
 
@@ -162,9 +221,10 @@ def _badge(holds: str) -> str:
     return f'<span class="holds" style="background:{COLOURS.get(holds, "#57606a")}">{html.escape(holds)}</span>'
 
 
-def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float) -> str:
+def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float, command: str | None = None) -> str:
     """The self-contained HTML page."""
     e = html.escape
+    command = command or f"navlab report --budget {budget}"
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>navlab reproduction report "
              f"({e(budget)})</title><style>{CSS}</style></head><body>",
              f"<h1>navlab: what reproduces (budget <code>{e(budget)}</code>)</h1>",
@@ -187,6 +247,9 @@ def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float)
         parts.append(f"<p class='cite'>{e(s.citation)}</p>")
         if s.citation_note:
             parts.append(f"<p class='meta'>Citation note: {e(s.citation_note)}</p>")
+        if s.not_run:
+            parts.append(f"<p><strong>Not run at {e(budget)}:</strong> {e(s.not_run)}.</p>")
+            continue
         parts.append(f"<p class='meta'>{e(_run_line(s))}</p>")
         parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>holds</th><th>rule and evidence</th></tr>")
         for _, c in s.claims.iterrows():
@@ -198,7 +261,7 @@ def render_html(sections: Sequence[ChapterSection], budget: str, seconds: float)
             data = base64.b64encode(path.read_bytes()).decode("ascii")
             parts.append(f"<figure><img alt='{e(fig)}' src='data:image/png;base64,{data}'>"
                          f"<figcaption>{e(s.name)}: {e(fig)} (ours)</figcaption></figure>")
-    parts.append(f"<p class='meta'>Report built in {seconds:.1f} s by <code>navlab report --budget {e(budget)}</code> "
+    parts.append(f"<p class='meta'>Report built in {seconds:.1f} s by <code>{e(command)}</code> "
                  f"on {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.</p></body></html>")
     return "\n".join(parts) + "\n"
 
@@ -212,8 +275,9 @@ def _md_cell(text: str) -> str:
 
 
 def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: float,
-                    figures: dict[tuple[str, str], str]) -> str:
+                    figures: dict[tuple[str, str], str], command: str | None = None) -> str:
     """The same content as Markdown (figures as relative image links into ``figures/``)."""
+    command = command or f"navlab report --budget {budget}"
     lines = [f"# navlab: what reproduces (budget `{budget}`)", "",
              "Each claim is judged on our own run by the rule beside it; a difference inside the spread over "
              "seeds or inside a binomial 95 % interval is *undetermined*, never *yes*. *paper* columns are the "
@@ -228,6 +292,9 @@ def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: fl
         lines += ["", f"## {s.name}: {s.title}", "", f"*{s.citation}*", ""]
         if s.citation_note:
             lines += [f"Citation note: {s.citation_note}", ""]
+        if s.not_run:
+            lines += [f"**Not run at {budget}:** {s.not_run}."]
+            continue
         lines += [_run_line(s), "", "| claim | paper | ours | holds | rule and evidence |", "| --- | --- | --- | --- | --- |"]
         for _, c in s.claims.iterrows():
             rule, numbers = _rule_and_numbers(c["evidence"])
@@ -235,5 +302,5 @@ def render_markdown(sections: Sequence[ChapterSection], budget: str, seconds: fl
                          f"**{c['holds']}**{_why_suffix(c['holds'], c['evidence'])} | rule: {_md_cell(rule)}; {_md_cell(numbers)} |")
         for fig in s.figures:
             lines += ["", f"![{s.name}: {fig} (ours)]({figures[(s.name, fig)]})"]
-    lines += ["", f"Report built in {seconds:.1f} s by `navlab report --budget {budget}`."]
+    lines += ["", f"Report built in {seconds:.1f} s by `{command}`."]
     return "\n".join(lines) + "\n"

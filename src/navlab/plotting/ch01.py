@@ -7,9 +7,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Mapping, Sequence
 
-import matplotlib
-
-matplotlib.use("Agg", force=False)
+# No matplotlib.use() here: choosing a backend at import switched notebook 01 from `%matplotlib inline` to Agg,
+# so its figures never showed in JupyterLab (found by tests/deploy). Headless runs pick Agg by themselves.
 import matplotlib.pyplot as plt
 import numpy as np
 
