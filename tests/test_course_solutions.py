@@ -316,14 +316,20 @@ def test_new_solution_notebooks_run_and_every_check_passes(tmp_path, stem, budge
 
 
 def test_syllabus_matches_the_notebooks_and_every_chapter_has_time_estimates():
-    """course/README.md: the schedule names exactly the notebooks in notebooks/, one week each; each chapter
-    has a per-section estimate row whose minutes add up to its total."""
+    """course/README.md: the 12-week syllabus numbers its weeks 1-12, names exactly the notebooks in notebooks/,
+    one chapter week each, has foundation and project weeks and a project rubric; each chapter has a per-section
+    estimate row whose minutes add up to its total."""
     root = SOLUTIONS_DIR.parents[1]
     readme = (root / "course" / "README.md").read_text()
-    schedule = readme[readme.index("## Schedule"):readme.index("## Learning objectives")]
-    weeks = re.findall(r"^\| (\d+) \| .*?`(\d\d_\w+\.ipynb)`", schedule, re.M)
+    schedule = readme[readme.index("## Syllabus"):readme.index("### Project rubric")]
+    all_weeks = [int(w) for w in re.findall(r"^\| (\d+) \| ", schedule, re.M)]
+    assert all_weeks == list(range(1, 13))
+    weeks = re.findall(r"^\| (\d+) \| [^|]*\| `(\d\d_\w+\.ipynb)`", schedule, re.M)
     assert sorted(nb for _, nb in weeks) == sorted(p.name for p in (root / "notebooks").glob("*.ipynb"))
-    assert [int(w) for w, _ in weeks] == list(range(1, len(weeks) + 1))
+    assert len({nb for _, nb in weeks}) == len(weeks)
+    assert len(re.findall(r"\*\*Foundations", schedule)) == 3 and len(re.findall(r"\*\*Project", schedule)) == 3
+    rubric = readme[readme.index("### Project rubric"):readme.index("## Learning objectives")]
+    assert sum(int(p) for p in re.findall(r"^\| [^|]+ \| (\d+) \|", rubric, re.M)) == 100
     estimates = readme[readme.index("## Time for students"):readme.index("## How long each notebook takes")]
     rows = dict(re.findall(r"^\| (\w\w) \| (.*) \|$", estimates, re.M))
     assert {nb[:2] for _, nb in weeks} <= set(rows)
