@@ -120,7 +120,7 @@ def main(argv=None) -> None:
     r_env = dqn_rate(ch02.make_env("full"), w, n)
     r_null_2 = dqn_rate(null_ch02("full"), w, n)
     r_null = max(r_null_1, r_null_2)
-    print(f"DQN training, full config (1x180x320, batch 32, buffer {ch02.DQN_CONFIG.buffer_size('full')}): "
+    print(f"DQN training, full config (1x180x320, batch 32, buffer {ch02.CONFIG.full.buffer_size}): "
           f"AeroForest {r_env:.1f} steps/s, null env {r_null_1:.1f} then {r_null_2:.1f} steps/s "
           f"({w} warm-up + {n} timed steps)")
     print(f"full-config DQN on the ch02 env / SB3 DQN on its null env: {r_env / r_null:.2f}")

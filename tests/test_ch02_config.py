@@ -44,17 +44,6 @@ def test_entry_points_resolve_once_and_refuse_a_mismatch():
         ch02.resolve_config("quick", small)
 
 
-def test_the_per_field_view_reads_the_configs():
-    """Notebook 02 and benchmarks/bench_ch02.py read DQN_CONFIG.<field>(budget)."""
-    for b in BUDGETS:
-        assert ch02.DQN_CONFIG.timesteps(b) == ch02.CONFIG(b).timesteps
-        assert ch02.DQN_CONFIG.image(b) == ch02.CONFIG(b).image
-        assert ch02.DQN_CONFIG.buffer_size(b) == ch02.CONFIG(b).buffer_size
-    with pytest.raises(AttributeError):
-        ch02.DQN_CONFIG.budget  # noqa: B018  a label, not a per-budget value
-    with pytest.raises(AttributeError):
-        ch02.DQN_CONFIG.no_such_field  # noqa: B018
-
 
 def test_the_shipped_agents_class_path_still_resolves():
     """Agent files name their feature extractor navlab.experiments.ch02.SmallDepthCNN (where it was defined)."""

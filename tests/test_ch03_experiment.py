@@ -22,10 +22,10 @@ def _table_values(name: str) -> dict:
 
 
 def test_full_budget_uses_tables_5_2_and_5_3():
-    a2c = ch03.CONFIG.a2c("full")
+    a2c = ch03.CONFIG("full").a2c
     for k, v in _table_values("table5_2").items():
         assert getattr(a2c, k) == pytest.approx(v), k
-    dqn = ch03.CONFIG.dqn("full")
+    dqn = ch03.CONFIG("full").dqn
     for k, v in _table_values("table5_3").items():
         assert getattr(dqn, k) == pytest.approx(v), k
     # and the SB3 models built at full really carry them
@@ -70,8 +70,6 @@ def test_config_values_are_those_of_the_per_field_config(budget):
     lr, gamma, ent, n_envs, log_std = old["a2c"]
     assert cfg.a2c == ch03.A2CHyper(lr, gamma, ent, n_steps=5, gae_lambda=1.0, n_envs=n_envs, log_std_init=log_std,
                                     net_arch=(64, 64))
-    # notebook 03 reads fields per budget (CONFIG.seeds(BUDGET), CONFIG.a2c("full")): the same objects
-    assert (ch03.CONFIG.seeds(budget), ch03.CONFIG.dqn(budget), ch03.CONFIG.a2c(budget)) == (cfg.seeds, cfg.dqn, cfg.a2c)
     # the budget label is left out of comparisons (and of agent records)
     assert dataclasses.replace(cfg, budget="custom") == cfg
     assert ch03.as_config(budget) is cfg and ch03.as_config(cfg) is cfg
@@ -118,11 +116,11 @@ SHIPPED = list_pretrained(ch03.CHAPTER, source="shipped")
 
 
 def test_pretrained_agents_are_shipped_small_and_recorded():
-    assert len(SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
+    assert len(SHIPPED) >= 2 * (len(ch03.CONFIG("quick").seeds) + len(ch03.OMEGA_SETTINGS) - 1)
     size = sum(p.stat().st_size for p in shipped_dir(ch03.CHAPTER).iterdir())
     assert size < 3 * 2**20
     assert {r.budget for r in SHIPPED} <= {"quick", "full"}
-    assert sum(r.budget == "quick" for r in SHIPPED) >= 2 * (len(ch03.CONFIG.seeds("quick")) + len(ch03.OMEGA_SETTINGS) - 1)
+    assert sum(r.budget == "quick" for r in SHIPPED) >= 2 * (len(ch03.CONFIG("quick").seeds) + len(ch03.OMEGA_SETTINGS) - 1)
     for rec in SHIPPED:
         assert rec.command.startswith("navlab train ch03")
         # the full agents are named apart, so shipping them keeps the quick set

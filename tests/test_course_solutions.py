@@ -133,7 +133,7 @@ def test_chapter_04_weights_and_prediction_solutions_pass_at_smoke_and_quick(bud
     choice = _define(s["Exercise 4"].solution, summaries=summaries)["MY_CA1_CHOICE"]
     assert ex.check_ca1_choice(choice, summaries["CA1"]).startswith("correct")
     prediction = _define(s["Exercise 5"].solution, summaries=summaries)["MY_PREDICTION"]
-    n_grade = max(ch04.CONFIG.eval_episodes(budget), 200)  # the notebook's N_GRADE
+    n_grade = max(ch04.CONFIG(budget).eval_episodes, 200)  # the notebook's N_GRADE
     _, ep = ch04.reward_episodes(RewardConfig(gamma_oa=0.3, gamma_tc=0.05), "CA1", seed=0, budget=budget,
                                  n_episodes=n_grade)
     assert ex.check_prediction_band(prediction, ep).startswith("within")

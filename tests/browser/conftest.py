@@ -20,18 +20,10 @@ def chromium_browser():
         if in_ci():
             pytest.fail(f"CI=true and the browser tests cannot run: {reason}", pytrace=False)
         pytest.skip(f"browser tests skipped: {reason}")
-    from playwright.sync_api import sync_playwright
+    from navlab_lab_driver import launch_chromium
 
-    from navlab_lab_driver import CHROMIUM
-
-    pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True,
-                                 args=["--disable-dev-shm-usage", "--disable-gpu"])
-    try:
+    with launch_chromium() as browser:
         yield browser
-    finally:
-        browser.close()
-        pw.stop()
 
 
 @pytest.fixture(scope="module")

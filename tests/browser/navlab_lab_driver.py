@@ -18,6 +18,7 @@ Everything here waits generously (CI has 2 cores) and never downloads a browser.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -278,6 +279,21 @@ window.__navlab = {
   },
 };
 """ % {"cls": PANEL_CLASS}
+
+
+@contextlib.contextmanager
+def launch_chromium():
+    """Debian's chromium driven by Playwright (never a downloaded browser build), closed on exit."""
+    from playwright.sync_api import sync_playwright
+
+    pw = sync_playwright().start()
+    browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True,
+                                 args=["--disable-dev-shm-usage", "--disable-gpu"])
+    try:
+        yield browser
+    finally:
+        browser.close()
+        pw.stop()
 
 
 def new_page(browser, viewport=(1400, 1000)):

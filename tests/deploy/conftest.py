@@ -48,13 +48,7 @@ def hub(tmp_path_factory, hub_pieces):
 @pytest.fixture(scope="module")
 def chromium(hub_pieces):
     """Debian's chromium driven by Playwright (never a downloaded browser build)."""
-    from playwright.sync_api import sync_playwright
+    from navlab_lab_driver import launch_chromium
 
-    pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True,
-                                 args=["--disable-dev-shm-usage", "--disable-gpu"])
-    try:
+    with launch_chromium() as browser:
         yield browser
-    finally:
-        browser.close()
-        pw.stop()

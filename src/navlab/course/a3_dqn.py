@@ -156,12 +156,4 @@ def grade_dqn_training(train_dqn: Callable[[DQNSettings, int], Any], settings: D
     flown greedily on :data:`A3_EVAL_STARTS`; its score is the mean return. Returns
     ``(scores, decision)``: one score per seed and the :class:`navlab.claims.Decision`.
     """
-    import torch
-
-    torch.set_num_threads(1)
-    scores = []
-    for seed in target.seeds:
-        out = train_dqn(settings, int(seed))
-        q_net = out[0] if isinstance(out, tuple) else out
-        scores.append(float(evaluate_q_network(q_net).mean()))
-    return scores, target.decide(scores)
+    return target.grade(train_dqn, settings, evaluate_q_network)

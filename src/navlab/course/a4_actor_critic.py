@@ -137,12 +137,4 @@ def grade_a2c_training(train_a2c: Callable[[A2CSettings, int], Any], settings: A
     ``train_a2c`` returns the trained actor, or a tuple whose first item is it. Each actor's score
     is :func:`evaluate_actor`'s mean return. Returns ``(scores, decision)``.
     """
-    import torch
-
-    torch.set_num_threads(1)
-    scores = []
-    for seed in target.seeds:
-        out = train_a2c(settings, int(seed))
-        actor = out[0] if isinstance(out, tuple) else out
-        scores.append(float(evaluate_actor(actor).mean()))
-    return scores, target.decide(scores)
+    return target.grade(train_a2c, settings, evaluate_actor)

@@ -249,12 +249,4 @@ def grade_ddpg_training(train_ddpg: Callable[[DDPGSettings, int], Any], settings
     ``train_ddpg`` returns the trained actor, or a tuple whose first item is it. Each actor's score is
     :func:`evaluate_servo_actor`'s mean return. Returns ``(scores, decision)``.
     """
-    import torch
-
-    torch.set_num_threads(1)
-    scores = []
-    for seed in target.seeds:
-        out = train_ddpg(settings, int(seed))
-        actor = out[0] if isinstance(out, tuple) else out
-        scores.append(float(evaluate_servo_actor(actor).mean()))
-    return scores, target.decide(scores)
+    return target.grade(train_ddpg, settings, evaluate_servo_actor)

@@ -47,6 +47,22 @@ class TrainingTarget:
                                     f"a seed gave a non-finite score ({arr.tolist()})")
         return C.above(arr, self.threshold, name=self.what)
 
+    def grade(self, train: Callable[[Any, int], Any], settings: Any,
+              score: Callable[[Any], Any]) -> tuple[list[float], C.Decision]:
+        """Train ``train(settings, seed)`` once per seed, score each agent and decide the target.
+
+        ``train`` returns the trained network, or a tuple whose first item is it; ``score(net)`` gives its
+        evaluation returns (their mean is the seed's score). Returns ``(scores, decision)``."""
+        import torch
+
+        torch.set_num_threads(1)
+        scores = []
+        for seed in self.seeds:
+            out = train(settings, int(seed))
+            net = out[0] if isinstance(out, tuple) else out
+            scores.append(float(np.mean(score(net))))
+        return scores, self.decide(scores)
+
     def met(self, scores: Sequence[float]) -> bool:
         return self.decide(scores).holds == "yes"
 

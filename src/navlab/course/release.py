@@ -124,12 +124,11 @@ def _text_lines(path: Path) -> Iterable[tuple[int, str]]:
 
 def worked_solution_lines(solutions_dir: Path = COURSE_DIR / "solutions") -> set[str]:
     """The lines of every worked solution in ``course/solutions/*.yml`` (whitespace-normalised, at
-    least 8 characters), minus lines the chapter notebooks already show (a template's own lines)."""
+    least 8 characters), minus lines the kit's public code already shows (a template's own lines, a notebook's,
+    the library's: :func:`_public_code_lines`)."""
     import yaml
 
-    public: set[str] = set()
-    for nb in (REPO_ROOT / "notebooks").glob("*.ipynb"):
-        public.update(_norm(line) for _, line in _text_lines(nb))
+    public = _public_code_lines()
     lines: set[str] = set()
     for path in sorted(solutions_dir.glob("*.yml")):
         for entry in yaml.safe_load(path.read_text()) or []:

@@ -48,7 +48,7 @@ from navlab import claims as C
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch02_claims import _per_seed, _scaled_loss, _window_means  # noqa: F401  (tests read them here)
 from navlab.experiments.ch02_claims import loss_diverges, make_claims
-from navlab.experiments.ch02_config import (CHAPTER, CONFIG, DQN_CONFIG, EVAL_START_OFFSET, PAPER_DISTANCES_CM, STATES,
+from navlab.experiments.ch02_config import (CHAPTER, CONFIG, EVAL_START_OFFSET, PAPER_DISTANCES_CM, STATES,
                                             STUDY, VALIDATION_START_OFFSET, Ch02Config, as_config, default_seeds,
                                             env_params_for, make_env, resolve_config)
 from navlab.experiments.ch02_dqn import (SmallDepthCNN, build_model, history_callback, replay_batch, sb3_loss_on_batch,
@@ -60,7 +60,7 @@ from navlab.experiments.ch02_flights import (Flight, Policy, evaluate, fly, fly_
 from navlab.experiments.ch02_train import dqn_name, get_agents, quality_floor, train, train_agent, train_run_dir
 
 __all__ = [
-    "CHAPTER", "STUDY", "PAPER_DISTANCES_CM", "Ch02Config", "CONFIG", "DQN_CONFIG", "STATES", "EVAL_START_OFFSET",
+    "CHAPTER", "STUDY", "PAPER_DISTANCES_CM", "Ch02Config", "CONFIG", "STATES", "EVAL_START_OFFSET",
     "VALIDATION_START_OFFSET", "as_config", "resolve_config", "env_params_for", "make_env", "default_seeds",
     "SmallDepthCNN", "build_model", "replay_batch", "td_loss", "sb3_loss_on_batch", "history_callback",
     "Policy", "random_policy", "straight_policy", "reactive_policy", "model_policy", "Flight", "fly", "evaluate",

@@ -11,13 +11,13 @@ What an agent's record keeps of the config is unchanged by this module: the env 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 from navlab.budget import PerBudget, resolve_budget
 from navlab.envs.aero import AeroForestEnv, AeroForestParams
 
-__all__ = ["CHAPTER", "STUDY", "PAPER_DISTANCES_CM", "Ch02Config", "CONFIG", "DQN_CONFIG", "STATES",
+__all__ = ["CHAPTER", "STUDY", "PAPER_DISTANCES_CM", "Ch02Config", "CONFIG", "STATES",
            "EVAL_START_OFFSET", "VALIDATION_START_OFFSET", "as_config", "resolve_config", "env_params_for", "make_env",
            "default_seeds"]
 
@@ -85,30 +85,6 @@ CONFIG: PerBudget[Ch02Config] = PerBudget(
                     target_update_interval=1_000, log_every=2_000, optimize_memory=True, image=(180, 320),
                     n_starts=100, scene_variants=16, ultrasonic_repeats=20, checkpoint_every=20_000, budget="full"),
 )
-
-
-class _PerFieldView:
-    """``DQN_CONFIG.timesteps("full")``: one :class:`~navlab.budget.PerBudget` per field of :data:`CONFIG`.
-
-    Kept for readers written before :data:`CONFIG` held whole configs (notebook 02's table of the budgets,
-    ``benchmarks/bench_ch02.py``); new code reads ``CONFIG.full.timesteps`` or ``CONFIG(budget).timesteps``.
-    Every field, scalar ones included (``DQN_CONFIG.gamma("quick")``), is a ``PerBudget`` here."""
-
-    def __init__(self, config: PerBudget[Ch02Config]):
-        self._config = config
-        self._names = tuple(f.name for f in fields(Ch02Config) if f.name != "budget")
-
-    def __getattr__(self, name: str) -> PerBudget[Any]:
-        if name.startswith("_") or name not in self._names:
-            raise AttributeError(f"Ch02Config has no field {name!r}")
-        return PerBudget(smoke=getattr(self._config.smoke, name), quick=getattr(self._config.quick, name),
-                         full=getattr(self._config.full, name))
-
-    def __dir__(self) -> list[str]:
-        return list(self._names)
-
-
-DQN_CONFIG = _PerFieldView(CONFIG)
 
 
 def as_config(cfg: Ch02Config | str | None) -> Ch02Config:

@@ -46,7 +46,7 @@ from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch03_batches import A2CBatch, DQNBatch, a2c_fixed_rollout, dqn_fixed_batch  # noqa: F401
 from navlab.experiments.ch03_train import (  # noqa: F401
     ALGORITHMS, CHAPTER, CONFIG, DEFAULT_OMEGA, MODE, OMEGA_SETTINGS, QUALITY_FLOOR, START_LABELS, STUDY,
-    VALIDATION_STARTS, A2CHyper, Ch03Config, Ch03Configs, DQNHyper, _check_algorithm, as_config, available_agents,
+    VALIDATION_STARTS, A2CHyper, Ch03Config, DQNHyper, _check_algorithm, as_config, available_agents,
     build_model, current_env_params, default_seeds, fly, get_agents, load_agent, make_env, pretrained_name,
     reward_variant_flights, starts_reaching_goal, train, train_agent, training_config, training_jobs)
 from navlab.papers import side_by_side, table

@@ -111,26 +111,7 @@ class Ch03Config:
         return self.steps
 
 
-class Ch03Configs(PerBudget[Ch03Config]):
-    """The type of :data:`CONFIG`: a :class:`~navlab.budget.PerBudget` of whole :class:`Ch03Config`,
-    plus read-only per-field views for notebook 03, which reads ``CONFIG.seeds(BUDGET)`` and
-    ``CONFIG.a2c("full")`` / ``CONFIG.dqn(BUDGET)``: each is ``CONFIG(budget).<field>`` (a budget-string
-    entry point; code inside the package resolves ``CONFIG(budget)`` once and reads the object)."""
-
-    @property
-    def seeds(self) -> Callable[[str | None], tuple[int, ...]]:
-        return lambda budget=None: self(budget).seeds
-
-    @property
-    def dqn(self) -> Callable[[str | None], DQNHyper]:
-        return lambda budget=None: self(budget).dqn
-
-    @property
-    def a2c(self) -> Callable[[str | None], A2CHyper]:
-        return lambda budget=None: self(budget).a2c
-
-
-CONFIG: PerBudget[Ch03Config] = Ch03Configs(
+CONFIG: PerBudget[Ch03Config] = PerBudget(
     smoke=Ch03Config(steps=400, dqn=DQNHyper(5e-4, 0.9, 5_000, 32, 100, 0.2, 100),
                      a2c=A2CHyper(7e-4, 0.9, 1e-4, n_envs=8, log_std_init=-1.0),
                      seeds=(0,), eval_every=200, budget="smoke"),

@@ -122,21 +122,8 @@ class Ch04Config:
     budget: str = field(default="custom", compare=False)
 
 
-class _Configs(PerBudget[Ch04Config]):
-    """The type of :data:`CONFIG`: ``CONFIG(budget)`` is the whole config of a budget.
-
-    Backward compatible only: ``CONFIG.<field>(budget)``, the per-field call of the kit's earlier config
-    style, still answers ``CONFIG(budget).<field>`` for notebook cells and course tests written that way
-    (notebook 04's ``ch04.CONFIG.eval_episodes(BUDGET)``); new code resolves the config once and reads its fields."""
-
-    def __getattr__(self, name: str) -> Any:
-        if name in Ch04Config.__dataclass_fields__ and name != "budget":
-            return lambda budget=None: getattr(self(budget), name)
-        raise AttributeError(name)
-
-
 #: One whole config per budget (the values the shipped agents were trained with: do not change them).
-CONFIG: PerBudget[Ch04Config] = _Configs(
+CONFIG: PerBudget[Ch04Config] = PerBudget(
     smoke=Ch04Config(train_steps=1024, curriculum_episodes=1, d2_episodes=2, eval_episodes=3, eval_every=512,
                      validation_episodes=2, budget="smoke"),
     quick=Ch04Config(train_steps=40_000, curriculum_episodes=40, d2_episodes=60, eval_episodes=200, eval_every=5_000,
