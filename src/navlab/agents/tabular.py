@@ -18,6 +18,7 @@ all-zero table does not always pick "up".
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -109,11 +110,24 @@ def greedy_path(q: np.ndarray, env, max_steps: int | None = None) -> list[Cell]:
     of cells, enough for any simple path). Ties go to the lowest action index, so the result is
     deterministic. A fall into a cliff appears as the cliff cell followed by the start.
     """
+    return _greedy_walk(q, env, max_steps)[0]
+
+
+def _greedy_walk(q: np.ndarray, env, max_steps: int | None = None,
+                 stop_on_cycle: bool = False) -> tuple[list[Cell], bool]:
+    """:func:`greedy_path`, and whether the walk came back to a cell it had left.
+
+    The greedy policy is deterministic, so a walk that returns to a cell loops for ever: with
+    ``stop_on_cycle`` it stops there (it can no longer reach the goal), which is what
+    :func:`greedy_length` needs after every training episode. The greedy actions are read once
+    (``q.argmax(axis=1)``: the first maximum, as ``np.argmax`` of each row)."""
     limit = env.n_states if max_steps is None else int(max_steps)
+    greedy = np.argmax(q, axis=1).tolist()
     cell = env.start
     path = [cell]
+    seen = {cell}
     for _ in range(limit):
-        action = int(np.argmax(q[env.state_of(cell)]))
+        action = greedy[env.state_of(cell)]
         nxt, _, terminated, event = env.move(cell, action)
         if event == "cliff":
             dr, dc = ((-1, 0), (1, 0), (0, -1), (0, 1))[action]
@@ -122,7 +136,12 @@ def greedy_path(q: np.ndarray, env, max_steps: int | None = None) -> list[Cell]:
         cell = nxt
         if terminated:
             break
-    return path
+        if cell in seen:
+            if stop_on_cycle:
+                return path, True
+        else:
+            seen.add(cell)
+    return path, False
 
 
 def path_reaches_goal(path: list[Cell], env) -> bool:
@@ -131,8 +150,8 @@ def path_reaches_goal(path: list[Cell], env) -> bool:
 
 def greedy_length(q: np.ndarray, env) -> float:
     """Steps of the greedy path, or NaN when it does not reach the goal."""
-    path = greedy_path(q, env)
-    return float(len(path) - 1) if path_reaches_goal(path, env) else float("nan")
+    path, looped = _greedy_walk(q, env, stop_on_cycle=True)
+    return float("nan") if looped or not path_reaches_goal(path, env) else float(len(path) - 1)
 
 
 def episodes_to_convergence(greedy_lengths: np.ndarray) -> float:
@@ -174,8 +193,11 @@ def _epsilon_greedy(q_row: np.ndarray, epsilon: float, rng: np.random.Generator)
     """ε-greedy action (§3.4): random with probability ε, else a greedy one (ties at random)."""
     if rng.random() < epsilon:
         return int(rng.integers(len(q_row)))
-    best = np.flatnonzero(q_row == q_row.max())
-    return int(best[0] if len(best) == 1 else rng.choice(best))
+    # plain floats: a row has a handful of actions, where numpy's per-call cost dominates
+    values = q_row.tolist()
+    top = max(values)
+    best = [i for i, v in enumerate(values) if v == top]
+    return best[0] if len(best) == 1 else int(rng.choice(best))
 
 
 # --- the update rules: each returns the new Q(s, a) ------------------------------------------
@@ -243,7 +265,7 @@ def train(env, update: UpdateRule, episodes: int = 500, alpha: float = 0.5, gamm
             steps += 1
             a_next = _epsilon_greedy(q[s_next], epsilon, rng) if uses_next_action else None
             value = update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
-            if not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
+            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
                 raise TypeError(f"{getattr(update, '__name__', 'update')} must return the new Q(s, a) "
                                 f"as a finite number, got {value!r}")
             q[s, a] = value

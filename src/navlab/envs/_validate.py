@@ -95,6 +95,8 @@ def discrete_action(space: spaces.Discrete, action: Any, meaning: str = "") -> i
     shape, values outside ``start .. start + n - 1``.
     """
     n, start = int(space.n), int(space.start)
+    if type(action) is int and start <= action < start + n:  # the common case, checked first (hot loop)
+        return action
     valid = f"an integer in {start}..{start + n - 1}" + (f" ({meaning})" if meaning else "")
     a = action
     if isinstance(a, np.ndarray):
