@@ -378,6 +378,32 @@ def test_grid_name_and_target():
     assert "20 CA1 evaluation variations" in t.describe()
 
 
+def test_a2_reads_the_shipped_evaluations_and_they_equal_a_fresh_one():
+    """A2's pretrained evaluations come from chapter 04's shipped cache (``navlab course cache`` wrote them), and
+    that cache holds what ``ch04.evaluate`` computes now, on any CPU: the outcomes exactly, the rest within
+    ``ch04.CACHE_TOLERANCE``. Every grid agent is cached at every size A2 reads."""
+    from dataclasses import replace
+
+    from navlab.envs.usv import grid_names
+    from navlab.experiments import ch04
+    from navlab.pretrained import find_pretrained
+
+    for n in course.a2_reward_design.A2_CACHED_EPISODES:
+        data = json.loads(ch04.cache_path("shipped", n).read_text())
+        for name in grid_names():
+            record = find_pretrained(ch04.CHAPTER, ch04.agent_file_name("CA1", name, 0))
+            assert ch04.evaluation_key(record, ch04.env_params("CA1", name), n) in data, (name, n)
+    target = replace(course.CA1_TARGET, episodes=5)
+    cached, _ = course.evaluate_pretrained(ch04.reward_for("C_1_2"), target)
+    model = ch04.load_agent("CA1", "C_1_2", 0)
+    fresh = ch04.evaluate(model, "CA1", ch04.reward_for("C_1_2"), 5)[list(ch04.EPISODE_COLUMNS)]
+    assert list(cached["outcome"]) == list(fresh["outcome"])
+    assert ch04.within_cache_tolerance(ch04.cache_differences(cached, fresh)) == []
+    # the comparison can fail: another agent's cached episodes do not pass as C_1_2's
+    other, _ = course.evaluate_pretrained(ch04.reward_for("C_3_3"), target)
+    assert ch04.within_cache_tolerance(ch04.cache_differences(other, fresh))
+
+
 def test_kit_metrics_are_chapter_04s_summary():
     import pandas as pd
 

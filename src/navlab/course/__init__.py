@@ -51,6 +51,7 @@ from navlab.course.a2_reward_design import (
     ShapedReward,
     TermFn,
     evaluate_pretrained,
+    fill_evaluation_cache,
     finetune_control,
     finetune_with_term,
     grid_name,
@@ -92,7 +93,7 @@ from navlab.course.otter_tools import (
 __all__ = [
     "ASSIGNMENTS_DIR", "BUILD_DIR", "CA1_TARGET", "COURSE_DIR", "BuiltAssignment", "CourseError", "GradeReport",
     "MasterCell", "RewardTarget", "ShapedReward", "TermFn", "UpdateFn", "build_assignment", "build_assignments",
-    "check_student_copy", "cliff_side_cells", "compare_on_map", "evaluate_pretrained", "finetune_with_term", "grade",
+    "check_student_copy", "cliff_side_cells", "compare_on_map", "evaluate_pretrained", "fill_evaluation_cache", "finetune_with_term", "grade",
     "grid_name", "is_implemented", "kit_metrics", "list_assignments", "locate_build", "main", "master_notebook",
     "master_secrets", "master_tests", "notebook_grader", "parse_results", "pretrained_grid_table", "run_master_test",
     "safe_path_effect", "finetune_control",

@@ -15,7 +15,7 @@ import pandas as pd
 
 from navlab.envs.wrappers import ShapedReward, TermFn
 
-__all__ = ["CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained", "finetune_with_term",
+__all__ = ["CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained", "fill_evaluation_cache", "finetune_with_term",
            "finetune_control", "grid_name", "kit_metrics", "pretrained_grid_table", "shaped_env", "term_is_implemented"]
 
 
@@ -87,9 +87,47 @@ def evaluate_pretrained(config, target: RewardTarget = CA1_TARGET, seed: int = 0
     if name is None:
         raise ValueError(f"{config} is not a weight pair of the study's grid (Table 1): there is no "
                          "pretrained agent for it; pick gamma_oa from GAMMA_OA_GRID and gamma_tc from GAMMA_TC_GRID")
-    model = ch04.load_agent(target.scenario, name, seed)
-    episodes = ch04.evaluate(model, target.scenario, config, target.episodes)
+    episodes = _cached_evaluation(name, target, seed, write=None)
     return episodes, kit_metrics(episodes)
+
+
+def _cached_evaluation(name: str, target: RewardTarget, seed: int, write: bool | None) -> pd.DataFrame:
+    """``ch04.evaluate`` of the pretrained grid agent ``name`` on ``target``'s variations, through chapter 04's
+    evaluation cache (:func:`navlab.experiments.ch04.cached_episodes`): what a student sees equals a fresh
+    evaluation within ``ch04.CACHE_TOLERANCE`` (docs/ch04.md, "The evaluation cache across CPUs"), and the notebook
+    and its autograder do not fly the same 9 agents again on every run. ``write=None``: store only the evaluations
+    of a student's own agents (``results/``); the shipped cache is written by ``navlab course cache``."""
+    from navlab.experiments import ch04
+    from navlab.pretrained import find_pretrained
+
+    record = find_pretrained(ch04.CHAPTER, ch04.agent_file_name(target.scenario, name, seed))
+    if record is None:
+        ch04.load_agent(target.scenario, name, seed)  # raises FileNotFoundError naming the command that trains it
+    env = ch04.env_params(target.scenario, name)
+    write = record.source != "shipped" if write is None else write
+    return ch04.cached_episodes(record, env, target.episodes, write=write)
+
+
+#: the evaluations A2 reads, by number of variations: Q1's overview at each budget and the target's own
+A2_CACHED_EPISODES = (5, 20, 200)
+
+
+def fill_evaluation_cache(seed: int = 0, progress: bool = True) -> list[str]:
+    """Evaluate every pretrained grid agent of A2's scenario on the variations A2 reads
+    (:data:`A2_CACHED_EPISODES`) into chapter 04's evaluation cache beside the agents (``navlab course cache``;
+    entries already there are kept). Returns the keys written or confirmed."""
+    from dataclasses import replace
+
+    from tqdm.auto import tqdm
+
+    from navlab.envs.usv import grid_names
+
+    keys = []
+    for n in tqdm(A2_CACHED_EPISODES, desc="A2 evaluations", disable=not progress):
+        for name in grid_names():
+            _cached_evaluation(name, replace(CA1_TARGET, episodes=n), seed, write=True)
+            keys.append(f"{CA1_TARGET.scenario} {name} s{seed}: {n} variations")
+    return keys
 
 
 def pretrained_grid_table(target: RewardTarget = CA1_TARGET, seed: int = 0, episodes: int | None = None,

@@ -43,6 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--build", default=None, help="use assignments already built there (default: build afresh)")
     s = sub.add_parser("solutions", help="build the chapter notebooks' worked solutions and leak-check notebooks/")
     s.add_argument("--out", default=str(BUILD_DIR / "solutions"), help="folder (default course/_build/solutions)")
+    sub.add_parser("cache", help="evaluate the pretrained agents the assignments read (A2's grid) into chapter 04's "
+                   "shipped evaluation cache")
     args = p.parse_args(argv)
     try:
         if args.command == "build":
@@ -53,6 +55,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             report = grade(args.submission, built.autograder, out_dir=args.out)
             print(report.summary())
             print(f"graded in {report.seconds:.1f} s; results.json in {Path(args.out).resolve()}")
+            return 0
+        if args.command == "cache":
+            from navlab.course.a2_reward_design import fill_evaluation_cache
+
+            print(f"{len(fill_evaluation_cache())} evaluations cached")
             return 0
         if args.command == "release":
             from navlab.course.release import release
