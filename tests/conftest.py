@@ -3,6 +3,13 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# One OpenMP/BLAS thread in every process the tests start too (notebook kernels of nbmake and otter, the browser
+# tests' Jupyter servers, joblib and Ray workers), unless the caller sets a count (the CI matrix runs
+# OMP_NUM_THREADS=2 as the other float path). Two pytest workers with two threads each oversubscribe the 2 cores,
+# and then torch's OpenMP barriers wait for a descheduled thread: on the loaded 2-core box a forward pass of
+# a 40-64-64-3 MLP took 15-20 ms with two threads and 0.6-0.9 ms with one (tests/conftest.py's only reason to
+# set it; the kit's own training entry points set one torch thread themselves).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import matplotlib  # noqa: E402
 
