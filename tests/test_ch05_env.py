@@ -7,7 +7,8 @@ from gymnasium.utils.env_checker import check_env
 
 import navlab.envs.servo as S
 from navlab.envs.servo import (ENV_ID, CameraParams, ServoEnv, ServoParams, attitude_matrix, bucket_corners,
-                               project_points, rhomboid_path, rotate_state, stabilise_points, zoh_step)
+                               project_corners, project_points, rhomboid_path, roi_error, rotate_state, shaping,
+                               stabilise_points, zoh_step)
 
 
 def test_focal_length_from_the_papers_footprint():
@@ -85,6 +86,48 @@ def test_reward_is_eq7_and_telescopes():
         shaping_prev = info["shaping"]
         total += r
     assert total == pytest.approx(shaping_prev - first)
+
+
+def _rewards(first_shaping, seed=3, steps=60):
+    """Rewards, infos and the reset state's shaping of one episode under a fixed action sequence."""
+    env = ServoEnv(ServoParams(first_shaping=first_shaping))
+    env.reset(seed=seed)
+    assert env.state is not None
+    e0 = roi_error(project_corners(env.state.vehicle[None], env.state.target[None], env.params), env.params.camera)
+    s0 = float(shaping(e0, np.zeros_like(e0), np.zeros_like(e0), env.params)[0])
+    actions = np.random.default_rng(11).uniform(-0.3, 0.3, size=(steps, 2))
+    out = [env.step(a) for a in actions]
+    return np.array([o[1] for o in out]), np.array([o[0] for o in out]), s0
+
+
+def test_first_shaping_option_changes_exactly_the_first_reward():
+    """Same seed, same actions: the two shaping_{-1} conventions give the same observations and the same
+    rewards from step 1 on; r_0 differs by exactly the shaping of the reset state (Eq. 6, de = 0, a = 0)."""
+    r_reset, obs_reset, s0 = _rewards("reset_state")
+    r_zero, obs_zero, s0_zero = _rewards("zero")
+    np.testing.assert_array_equal(obs_reset, obs_zero)
+    np.testing.assert_array_equal(r_reset[1:], r_zero[1:])
+    assert s0 == s0_zero and s0 < -1.0  # the reset state is off-centre: its shaping is not negligible
+    assert r_zero[0] - r_reset[0] == pytest.approx(s0, abs=1e-9)
+    # and the default is the reset-state convention (what the shipped agents were trained with)
+    r_default, _, _ = _rewards(ServoParams().first_shaping)
+    np.testing.assert_array_equal(r_default, r_reset)
+    # under "zero" an episode's return telescopes to the last shaping alone
+    env = ServoEnv(ServoParams(first_shaping="zero"))
+    env.reset(seed=3)
+    total, last = 0.0, 0.0
+    for _ in range(20):
+        _, r, _, _, info = env.step(np.array([0.1, -0.05]))
+        total, last = total + r, info["shaping"]
+    assert total == pytest.approx(last)
+
+
+def test_first_shaping_is_validated_and_left_out_of_the_record_at_its_default():
+    with pytest.raises(ValueError, match="first_shaping='previous'.*'reset_state', 'zero'"):
+        ServoParams(first_shaping="previous")
+    # the records of the shipped agents (made before the option) hold no first_shaping: the default must match them
+    assert "first_shaping" not in ServoParams().to_dict()
+    assert ServoParams(first_shaping="zero").to_dict()["first_shaping"] == "zero"
 
 
 def test_leaving_the_image_terminates_with_minus_100():

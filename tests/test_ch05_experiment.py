@@ -93,6 +93,85 @@ def test_claims_follow_the_numbers_and_reject_the_wrong_direction():
     assert biased[biased.claim.str.contains("steady-state")].iloc[0].holds == "no"
 
 
+def _po_sweep():
+    """A synthetic λ sweep: the std falls with λ while the overshoot rises; λ = 8 loses the target."""
+    spec = [  # gain, std x, std y, PO x %, PO y %, lost
+        (0.75, 60.0, 40.0, 0.0, 0.0, 0), (1.5, 37.0, 25.0, 5.0, 4.0, 0), (4.0, 17.5, 11.4, 48.0, 30.0, 0),
+        (5.0, 15.0, 10.0, 60.0, 35.0, 0), (6.0, 14.0, 9.5, 50.0, 45.0, 0), (8.0, 10.0, 7.0, 20.0, 20.0, 1)]
+    return pd.DataFrame([{"gain": g, "ex_std_px": sx, "ey_std_px": sy, "po_ex_pct": px, "po_ey_pct": py, "lost": lost,
+                          "smoothness_mps_per_step": 0.01 * g, "ex_std_values": [sx, sx + 0.1],
+                          "ey_std_values": [sy, sy + 0.1]} for g, sx, sy, px, py, lost in spec])
+
+
+def _po_rows():
+    """RL rows whose PO is 55.0 / 41.1 % on average over seeds: two noise seeds per RL seed, PO ± 2 % about the
+    seed's mean (the same std in both, so only PO differs from the :func:`_fake_rows` ones)."""
+    rows = _fake_rows([22.0, 27.0, 18.0], [62.0, 63.0]).astype({"po_ex_pct": float, "po_ey_pct": float})
+    per_seed = {0: (1.4, 45.2), 1: (150.1, 77.8), 2: (13.5, 0.3)}
+    rl = rows[rows.approach == "RL"]
+    noisy = [rl.assign(po_ex_pct=rl.seed.map(lambda s: per_seed[s][0] + d),
+                       po_ey_pct=rl.seed.map(lambda s: per_seed[s][1] - d), noise_seed=k)
+             for k, d in enumerate((-2.0, 2.0))]
+    return pd.concat([rows[rows.approach == "Classic"], *noisy], ignore_index=True)
+
+
+def test_overshoot_matched_gain_differs_from_the_10_percent_one():
+    sweep, rows = _po_sweep(), _po_rows()
+    assert ch05.rl_mean_po(rows) == pytest.approx((55.0, 41.1))
+    # PO ≤ 10 % on both axes: only 0.75 and 1.5 qualify, 1.5 has the lower std
+    assert ch05.tuned_gain(sweep) == ch05.best_gain(sweep) == 1.5
+    # PO ≤ RL's 55.0 / 41.1 %: 5.0 overshoots x by 60 %, 6.0 overshoots y by 45 %, 8.0 lost the target: λ = 4
+    assert ch05.tuned_gain(sweep, ch05.rl_mean_po(rows)) == 4.0
+    assert ch05.best_gain(sweep, (55.0, 41.1)) == ch05.best_gain(sweep, {"x": 55.0, "y": 41.1}) == 4.0
+    # the limit is per axis: swapping the two limits changes the pick
+    assert ch05.tuned_gain(sweep, (41.1, 55.0)) == 1.5
+    # nothing qualifies: tuned_gain says so, best_gain keeps its old fallback (lowest std among runs not lost)
+    assert ch05.tuned_gain(sweep, (-1.0, -1.0)) is None and ch05.best_gain(sweep, -1.0) == 6.0
+    with pytest.raises(ValueError, match="pair"):
+        ch05.tuned_gain(sweep, (1.0, 2.0, 3.0))
+
+
+def test_claims_have_the_10_percent_and_the_overshoot_matched_rows():
+    table = ch05.claims(_po_rows(), _po_sweep(), {}, {}, None)
+    C.validate_claims(table)
+    tuned = table[table.claim.str.startswith("RL's error std is below the best-tuned classic")]
+    matched = table[table.claim.str.startswith("RL's error std is below the overshoot-matched classic")]
+    assert len(tuned) == 1 and len(matched) == 1
+    tuned, matched = tuned.iloc[0], matched.iloc[0]
+    assert "λ = 1.5, PO ≤ 10 %" in tuned.claim and "λ = 4, PO ≤ RL's 55.0 / 41.1 %" in matched.claim
+    # the evidence names the matched λ, its PO and RL's, and each axis is judged (every over the axes)
+    assert "RL's own mean PO on each axis" in matched.evidence and "here ≤ 55.0 / 41.1 % (x / y)" in matched.evidence
+    assert "picked λ = 4, PO 48.0 / 30.0 %" in matched.evidence and "picked λ = 1.5, PO 5.0 / 4.0 %" in tuned.evidence
+    assert "universal claim" in matched.evidence and "x: " in matched.evidence and "y: " in matched.evidence
+    # RL 22.3 ± 4.5 / 22.3 ± 4.5 px: below λ = 1.5 (37 / 25 px) on x, inside the noise on y; λ = 4 (17.5 / 11.4 px)
+    # is below RL on both axes -> at matched overshoot the claim is refuted
+    assert tuned.holds == "undetermined" and matched.holds == "no"
+    # no λ of the sweep at or under RL's overshoot: the row says so, undetermined
+    none = ch05.claims(_po_rows(), _po_sweep().assign(lost=1), {}, {}, None)
+    row = none[none.claim.str.startswith("RL's error std is below the overshoot-matched")].iloc[0]
+    assert row.holds == "undetermined" and "no λ qualifies" in row.claim and "no λ of the sweep" in row.evidence
+
+
+def test_fig10_conventions_shift_the_recorded_curve_by_the_mean_reset_shaping():
+    s0_mean, s0_std = ch05.reset_shaping_stats()
+    # the grid mean agrees with the shaping of env resets (the starts the env draws)
+    from navlab.envs.servo import ServoEnv
+
+    env, s0 = ServoEnv(), []
+    for k in range(300):
+        env.reset(seed=k)
+        s0.append(env._prev_shaping)
+    assert np.mean(s0) == pytest.approx(s0_mean, abs=3 * s0_std / np.sqrt(300))
+    assert -40 < s0_mean < -20  # a start 0.55 m off on average: ~30 of shaping
+    curve = [[400 * (i + 1), 25.0 + (i % 3), 1.0, 100.0] for i in range(300)]
+    tab = ch05.fig10_conventions({0: curve}, {}).set_index("first_shaping")
+    assert list(tab.index) == ["reset_state", "zero"]
+    assert tab.loc["reset_state", "train_late_return"] == pytest.approx(ch05.training_curve_stats(curve)["late_return"])
+    assert tab.loc["zero", "train_late_return"] == pytest.approx(tab.loc["reset_state", "train_late_return"] + s0_mean)
+    assert tab.loc["zero", "train_shift_se"] == pytest.approx(s0_std / np.sqrt(60))
+    assert "eval_return_mean" not in tab  # no model, no evaluation
+
+
 def test_training_curve_claim_needs_both_parts():
     n = 200
     rising = [[i, 0.5, 0.01 * i, 0.0] for i in range(n)]

@@ -32,3 +32,15 @@ def test_shipped_agent_loads_runs_and_meets_its_floor(rec):
     # and it acts sensibly on the rhomboid: never loses the target
     run = ch05.rhomboid_run(ch05.rl_controller(model), [0])
     assert not run.lost.any() and np.isfinite(run.error_px).all()
+
+
+def test_shipped_agent_return_under_both_first_shaping_conventions():
+    """Fig. 10's "return ≈ 0" on our simulator: the selected policy centres the bucket, so its return is
+    shaping_T − shaping_{−1}: about 0 with shaping_{−1} = 0, about −shaping_0 (> 0) with the reset-state one."""
+    model = load_record_model(next(r for r in SHIPPED if r.seed == 0), T.env_params())
+    ret_reset, s0, lost_reset = ch05.episode_returns(model, "reset_state", episodes=2)
+    ret_zero, s0_zero, lost_zero = ch05.episode_returns(model, "zero", episodes=2)
+    np.testing.assert_array_equal(s0, s0_zero)  # the same env seeds: the same starts
+    assert not lost_reset.any() and not lost_zero.any()
+    np.testing.assert_allclose(ret_zero - ret_reset, s0, atol=1e-6)  # only r_0 differs, by shaping_0
+    assert np.all(np.abs(ret_zero) < 2.0) and np.all(ret_reset > 10.0)

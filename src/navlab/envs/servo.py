@@ -45,10 +45,13 @@ __all__ = [
     "CameraParams", "ServoParams", "ServoEnv", "ServoState", "ErrorFilter", "camera_matrix", "bucket_corners",
     "project_points", "project_corners", "stabilise_points", "rotate_state", "attitude_matrix",
     "zoh_step", "roi_error", "shaping", "rhomboid_path", "TrackingRun", "rollout_tracking", "ENV_ID",
-    "pixels_to_normalised",
+    "pixels_to_normalised", "FIRST_SHAPING",
 ]
 
 ENV_ID = "navlab/RLIBVS-v0"
+
+FIRST_SHAPING = ("reset_state", "zero")
+"""The values of :attr:`ServoParams.first_shaping`: what ``shaping_{t-1}`` of Eq. 7 is at an episode's first step."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +99,13 @@ class ServoParams:
         de_max: bound of ``|de|`` in the observation (normalised units per second; values are clipped).
         pixel_noise: standard deviation of Gaussian noise on each projected corner, px (0 in training:
             the ground-truth projection of §4.4.2).
+        first_shaping: ``shaping_{-1}``, the term Eq. 7 subtracts at an episode's first step, which the paper
+            does not state. ``"reset_state"`` (default, what the shipped agents were trained with): Eq. 6 of
+            the reset state with a zero action, so an episode's return is ``shaping_T - shaping_0``;
+            ``"zero"``: ``shaping_{-1} = 0``, so the first reward is the whole ``shaping_0`` and the
+            return is ``shaping_T``. Only the first reward of an episode differs (by ``shaping_0``).
+            Left out of :meth:`to_dict` at its default, so the records of agents trained before the
+            option existed still match the current parameters exactly.
     """
 
     camera: CameraParams = field(default_factory=CameraParams)
@@ -114,8 +124,13 @@ class ServoParams:
     de_filter_tau: float = 0.1
     de_max: float = 3.0
     pixel_noise: float = 0.0
+    first_shaping: str = "reset_state"
 
     def __post_init__(self) -> None:
+        if self.first_shaping not in FIRST_SHAPING:
+            raise ValueError(f"invalid ServoParams: first_shaping={self.first_shaping!r}; it must be one of "
+                             f"{', '.join(map(repr, FIRST_SHAPING))} (shaping_{{-1}} of Eq. 7 from the reset state "
+                             "with a zero action, or 0)")
         checks = {
             "altitude": self.altitude > self.bucket_height,
             "bucket_radius": self.bucket_radius > 0,
@@ -148,7 +163,17 @@ class ServoParams:
         return self.camera.focal_px / self.depth
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """All fields as plain values, for the records of pretrained agents and training runs.
+
+        ``first_shaping`` is left out at its default ``"reset_state"``: the records compare parameter dicts
+        exactly (:func:`navlab.pretrained.diff_params`), and the agents shipped before the field existed were
+        trained under that convention, so their records stay equal to the current parameters; any other
+        value is recorded (and then differs from theirs, as it should).
+        """
+        d = asdict(self)
+        if d["first_shaping"] == FIRST_SHAPING[0]:
+            del d["first_shaping"]
+        return d
 
 
 # --------------------------------------------------------------------------------------- geometry
@@ -349,7 +374,8 @@ class ServoEnv(gym.Env):
         (saturate a controller's command before stepping; :func:`rollout_tracking` does).
     Reward:
         Eq. 7, ``r_t = shaping_t - shaping_{t-1}`` with Eq. 6's shaping (alpha 100, beta 10, epsilon 1,
-        ``|a|`` of the action just applied; ``shaping_{-1}`` uses the reset state and a zero action);
+        ``|a|`` of the action just applied; ``shaping_{-1}`` is set by ``first_shaping``: by default the
+        reset state with a zero action, or 0);
         ``out_penalty`` (-100) instead when the ROI centre leaves the image.
     Episode end:
         terminated when the ROI centre leaves the image; truncated after ``max_steps`` (400) steps.
@@ -397,7 +423,9 @@ class ServoEnv(gym.Env):
         corners, e, _ = self._observe()
         self._corners = corners
         de = self._filter.reset(e)
-        self._prev_shaping = float(shaping(e, de, np.zeros(2), p))
+        # shaping_{-1} of Eq. 7 (the paper does not say): the reset state's own shaping makes the first reward
+        # measure only the first step's progress; 0 makes it the whole shaping_0 (see ServoParams.first_shaping)
+        self._prev_shaping = float(shaping(e, de, np.zeros(2), p)) if p.first_shaping == "reset_state" else 0.0
         return self._obs(e, de), {"error_px": e * np.array([p.camera.width, p.camera.height])}
 
     def step(self, action):

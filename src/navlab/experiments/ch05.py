@@ -13,8 +13,11 @@ Pipeline, top to bottom:
    of the commands.
 3. :func:`lambda_sweep` runs classic IBVS over a grid of gains (the fair comparison: λ = 0.75 was
    tuned for Gazebo, not for this simulator); :data:`SWEEP` exposes it to ``navlab sweep ch05``.
+   :func:`tuned_gain` picks the tuned λ under a PO limit: 10 % on both axes (:data:`MAX_TUNED_PO`), or RL's own
+   mean PO per axis (:func:`rl_mean_po`), the comparison at matched overshoot.
 4. :func:`static_convergence` shows noiseless classic IBVS converging exponentially and what the
-   RL policy does from the same starts.
+   RL policy does from the same starts; :func:`fig10_conventions` gives Fig. 10's training return under both
+   conventions for ``shaping_{t-1}`` at an episode's first step (:attr:`ServoParams.first_shaping`).
 5. :func:`classifier_table` builds the synthetic data set, trains HOG + L2R-LR / L-SVM and the eight
    CNNs of Table 2 on the paper's split and on a split grouped by source image, and measures
    precision, recall, F1 and ms per image (Tables 3-4).
@@ -23,6 +26,7 @@ Pipeline, top to bottom:
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -31,7 +35,8 @@ import numpy as np
 import pandas as pd
 
 from navlab import claims as C
-from navlab.envs.servo import ServoParams, TrackingRun, rhomboid_path, rollout_tracking
+from navlab.envs.servo import (FIRST_SHAPING, ServoEnv, ServoParams, TrackingRun, project_corners, rhomboid_path,
+                               roi_error, rollout_tracking, shaping)
 from navlab.experiments import ch05_train as T
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch05_config import CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
@@ -250,14 +255,52 @@ MAX_TUNED_PO = 10.0
 """A tuned classic IBVS may overshoot at most this much (% on both axes); without the limit the lowest error
 std always goes to the largest λ of the grid, with PO above 100 %."""
 
+POLimit = float | tuple[float, float] | Mapping[str, float]
+"""A PO limit in %: one value for both axes, an ``(x, y)`` pair, or ``{"x": ..., "y": ...}``."""
 
-def best_gain(sweep: pd.DataFrame, max_po: float = MAX_TUNED_PO) -> float:
+
+def _po_limits(max_po: POLimit) -> tuple[float, float]:
+    """``max_po`` as ``(x limit, y limit)`` in %."""
+    if isinstance(max_po, Mapping):
+        return float(max_po["x"]), float(max_po["y"])
+    if isinstance(max_po, (tuple, list)):
+        if len(max_po) != 2:
+            raise ValueError(f"a per-axis PO limit is an (x, y) pair, got {max_po!r}")
+        return float(max_po[0]), float(max_po[1])
+    return float(max_po), float(max_po)
+
+
+def tuned_gain(sweep: pd.DataFrame, max_po: POLimit = MAX_TUNED_PO) -> float | None:
     """The λ with the lowest mean error std over both axes among runs that lost nothing and overshoot at
-    most ``max_po`` % on both axes (the lowest-std λ overall if none qualifies)."""
+    most ``max_po`` % on each axis (one limit for both, or a per-axis ``(x, y)`` pair); ``None`` if no λ
+    qualifies. A NaN PO (no approach started above :data:`PO_MIN_STEP_PX`) counts as no overshoot."""
+    lim_x, lim_y = _po_limits(max_po)
     ok = sweep[sweep.lost == 0]
-    tuned = ok[(ok.po_ex_pct.fillna(0) <= max_po) & (ok.po_ey_pct.fillna(0) <= max_po)]
-    pool = tuned if len(tuned) else ok
-    return float(pool.loc[(pool.ex_std_px + pool.ey_std_px).idxmin(), "gain"])
+    tuned = ok[(ok.po_ex_pct.fillna(0) <= lim_x) & (ok.po_ey_pct.fillna(0) <= lim_y)]
+    if not len(tuned):
+        return None
+    return float(tuned.loc[(tuned.ex_std_px + tuned.ey_std_px).idxmin(), "gain"])
+
+
+def best_gain(sweep: pd.DataFrame, max_po: POLimit = MAX_TUNED_PO) -> float:
+    """:func:`tuned_gain` (``max_po`` one limit for both axes or a per-axis ``(x, y)`` pair, %), falling back
+    to the lowest-std λ among the runs that lost nothing when no λ meets the PO limit."""
+    g = tuned_gain(sweep, max_po)
+    if g is not None:
+        return g
+    ok = sweep[sweep.lost == 0]
+    return float(ok.loc[(ok.ex_std_px + ok.ey_std_px).idxmin(), "gain"])
+
+
+def rl_mean_po(rows: pd.DataFrame) -> tuple[float, float]:
+    """RL's percent overshoot per axis, %: each training seed's mean of ``po_ex_pct`` / ``po_ey_pct`` over its
+    noise seeds (the columns :func:`tracking_metrics` fills for every controller, as the sweep's PO), then the
+    mean over seeds, the number Table 5 ours shows (NaN for an axis with no RL PO measured)."""
+    rl = rows[rows.approach == "RL"]
+    if not len(rl):
+        return float("nan"), float("nan")
+    per_seed = rl.groupby("seed")[["po_ex_pct", "po_ey_pct"]].mean()
+    return float(per_seed.po_ex_pct.mean()), float(per_seed.po_ey_pct.mean())
 
 
 # ------------------------------------------------------------------------------------------ static convergence
@@ -359,6 +402,106 @@ def tradeoff_distance(tab: pd.DataFrame) -> pd.Series:
     return pd.Series(np.hypot(tn, 1 - fn), index=tab["classifier"].to_numpy())
 
 
+# ------------------------------------------------------------------------------------------ Fig. 10 conventions
+FIG10_EPISODES = {"smoke": 2, "quick": 6, "full": 20}
+"""Episodes per agent and ``first_shaping`` convention in :func:`fig10_conventions`' evaluation, per budget; a
+hand-made config gets the quick count. Each is 400 steps through :class:`ServoEnv`, about 1 ms a step on an idle
+core and 3-4 ms on the loaded 2-core box (quick: 3 seeds × 2 conventions × 6 episodes = 14 400 steps). Few are
+needed: under ``"zero"`` the return of a policy that centres the bucket hardly varies, and under
+``"reset_state"`` it varies with the start by the std of ``shaping_0`` (:func:`reset_shaping_stats`, ~11.5)."""
+FIG10_SEED_BASE = 30_000
+"""Env seed of evaluation episode k is ``FIG10_SEED_BASE + k``, the same under both conventions (apart from
+``ch05_train.VALIDATION_SEED`` and the rhomboid's :data:`NOISE_SEED_BASE`)."""
+FIG10_FROM_EPISODE = 200
+"""Fig. 10's text: the return "reaches a stable value around zero from episode 200"."""
+
+
+def reset_shaping_stats(p: ServoParams | None = None, n: int = 400) -> tuple[float, float]:
+    """Mean and std of ``shaping_0`` (Eq. 6 at the reset state: de = 0, a = 0) over the start distribution,
+    the uniform square of half-width ``start_half_width`` (midpoint rule on an ``n × n`` grid; deterministic).
+
+    This is the expected difference between an episode's return under ``first_shaping="zero"`` and under
+    ``"reset_state"`` (only r_0 differs, by ``shaping_0``); the training records keep no start per episode, so
+    the recorded training returns can be moved to the other convention only by this mean.
+    """
+    p = p or params()
+    h = p.start_half_width
+    g = -h + (np.arange(n) + 0.5) * (2 * h / n)
+    xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    e = roi_error(project_corners(xy, np.zeros_like(xy), p, noise=0.0), p.camera)
+    s0 = shaping(e, np.zeros_like(e), np.zeros_like(e), p)
+    return float(s0.mean()), float(s0.std())
+
+
+def episode_returns(model: Any, first_shaping: str, episodes: int = FIG10_EPISODES["quick"],
+                    seed_base: int = FIG10_SEED_BASE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The deterministic actor of ``model`` for ``episodes`` full episodes of :class:`ServoEnv` under the
+    ``first_shaping`` convention, episode k from env seed ``seed_base + k`` (run in lockstep, one actor call
+    per step for all). Returns ``(return (episodes,), shaping_0 (episodes,), lost (episodes,) bool)``: the
+    undiscounted episode return, the reset state's Eq. 6 shaping (de = 0, a = 0) and whether the target left
+    the image (a -100 terminal step)."""
+    p = dataclasses.replace(params(), first_shaping=first_shaping)
+    act = rl_controller(model)
+    envs = [ServoEnv(p) for _ in range(episodes)]
+    obs, s0 = [], []
+    for k, env in enumerate(envs):
+        o, info = env.reset(seed=seed_base + k)
+        obs.append(o)
+        e0 = np.asarray(info["error_px"]) / np.array([p.camera.width, p.camera.height])
+        s0.append(float(shaping(e0, np.zeros(2), np.zeros(2), p)))
+    obs_arr = np.array(obs)
+    ret, lost = np.zeros(episodes), np.zeros(episodes, bool)
+    live = np.ones(episodes, bool)
+    while live.any():
+        a = np.clip(act(None, obs_arr), -p.v_max, p.v_max)
+        for k in np.flatnonzero(live):
+            o, r, term, trunc, _ = envs[k].step(a[k])
+            obs_arr[k], ret[k] = o, ret[k] + r
+            lost[k] |= term
+            live[k] = not (term or trunc)
+    return ret, np.array(s0), lost
+
+
+def fig10_conventions(curves: Mapping[int, Any], models: Mapping[int, Any],
+                      episodes: int = FIG10_EPISODES["quick"]) -> pd.DataFrame:
+    """Fig. 10's return under both ``first_shaping`` conventions, one row per seed and convention.
+
+    ``train_late_return`` / ``train_from_ep200_return``: the training curve's mean return over its last 20 % of
+    episodes (the statistic of the Fig. 10 claim) and from episode :data:`FIG10_FROM_EPISODE` on. The agents were
+    trained under ``"reset_state"``, so those are the recorded values; under ``"zero"`` they are the recorded ones
+    plus the mean ``shaping_0`` of the start distribution (:func:`reset_shaping_stats`; the record has no
+    per-episode start), an estimate with standard error ``train_shift_se`` (std of ``shaping_0`` over
+    √episodes of the window). ``eval_*``: the selected (shipped) policy's deterministic actor over ``episodes``
+    episodes from the same env seeds under each convention (:func:`episode_returns`): measured, not estimated;
+    ``eval_shaping0_mean`` is the mean ``shaping_0`` of those episodes, the exact gap between the two
+    conventions' ``eval_return_mean``. Returns are undiscounted sums of Eq. 7's rewards.
+    """
+    s0_mean, s0_std = reset_shaping_stats()
+    out = []
+    for seed in sorted(set(curves) | set(models)):
+        arr = np.asarray(curves.get(seed, []), float)
+        n = len(arr)
+        late = arr[int(0.8 * n):, 1] if n >= 10 else np.empty(0)
+        from200 = arr[FIG10_FROM_EPISODE:, 1] if n > FIG10_FROM_EPISODE else np.empty(0)
+        evals = {c: episode_returns(models[seed], c, episodes) for c in FIRST_SHAPING} if seed in models else {}
+        for conv in FIRST_SHAPING:
+            shift = 0.0 if conv == "reset_state" else s0_mean  # the curves were recorded under "reset_state"
+            row: dict[str, Any] = {
+                "seed": seed, "first_shaping": conv,
+                "train_basis": "recorded" if conv == "reset_state" else "recorded + mean shaping_0 (estimate)",
+                "train_late_return": float(late.mean() + shift) if late.size else np.nan,
+                "train_from_ep200_return": float(from200.mean() + shift) if from200.size else np.nan,
+                "train_shift_se": 0.0 if conv == "reset_state" or not late.size else float(s0_std / np.sqrt(late.size)),
+                "train_episodes": n,
+            }
+            if conv in evals:
+                ret, s0, lost = evals[conv]
+                row |= {"eval_return_mean": float(ret.mean()), "eval_return_std": float(ret.std(ddof=1)),
+                        "eval_shaping0_mean": float(s0.mean()), "eval_lost": int(lost.sum()), "eval_episodes": len(ret)}
+            out.append(row)
+    return pd.DataFrame(out)
+
+
 # ------------------------------------------------------------------------------------------ claims
 def training_curve_stats(curve: Sequence[Sequence[float]]) -> dict[str, float]:
     """From ``[[timestep, return, q_mean, q_sum], ...]``: late return (last 20 % of episodes) and
@@ -404,6 +547,39 @@ def q_rises_within_seeds(curves: Mapping[int, Any]) -> C.Decision:
     return C.every(per_seed, what="seeds (each against its own early Q)")
 
 
+def _tuned_claim(rl: pd.DataFrame, sweep: pd.DataFrame, limit: tuple[float, float], which: str, limit_text: str,
+                 paper: str, limit_rule: str) -> dict[str, str]:
+    """One "RL's error std is below <which> classic IBVS" row: the classic λ of :func:`tuned_gain` under the
+    per-axis PO ``limit`` (%, x and y) against RL's per-seed stds (``rl``: one row per seed), each axis with
+    :func:`navlab.claims.greater` and the axes joined with :func:`navlab.claims.every`. Undetermined (and why)
+    when the limit is not measured or no λ of the sweep qualifies."""
+    text = f"RL's error std is below {which} classic IBVS on our simulator"
+    rule = (f"rule: classic λ = the lowest mean error std of the λ sweep among the runs that lost nothing with "
+            f"PO ≤ {limit_rule}")
+    if not all(np.isfinite(limit)):
+        return C.claim(f"{text} ({limit_text})", paper, "RL's PO not measured",
+                       C.undetermined(f"{rule}; RL's PO is NaN on an axis (no approach started above "
+                                      f"{PO_MIN_STEP_PX:g} px): no limit to match"))
+    g = tuned_gain(sweep, limit)
+    if g is None:
+        grid = ", ".join(f"λ={r.gain:g} (PO {r.po_ex_pct:.1f} / {r.po_ey_pct:.1f} %, lost {int(r.lost)})"
+                         for r in sweep.itertuples())
+        return C.claim(f"{text} ({limit_text}: no λ qualifies)", paper, "no classic λ of the sweep qualifies",
+                       C.undetermined(f"{rule}; no λ of the sweep lost nothing with PO ≤ {limit[0]:.1f} / "
+                                      f"{limit[1]:.1f} % (x / y), so there is no classic run to compare with: {grid}"))
+    best = sweep[sweep.gain == g].iloc[0]
+    dec = C.every({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
+                                 higher_is_better=False) for ax in "xy"}, what="axes")
+    # the matched λ and its PO go into the rule itself, ahead of the per-axis numbers, so the row says what it
+    # compared with; the Decision keeps its verdict and its why tag
+    matched = (f"{rule}, here ≤ {limit[0]:.1f} / {limit[1]:.1f} % (x / y): picked λ = {g:g}, PO "
+               f"{best.po_ex_pct:.1f} / {best.po_ey_pct:.1f} %; then ")
+    dec = C.Decision(dec.holds, matched + dec.evidence.removeprefix("rule: "), dec.why)
+    return C.claim(f"{text} (λ = {g:g}, {limit_text})", paper,
+                   f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px, PO {best.po_ex_pct:.1f} / "
+                   f"{best.po_ey_pct:.1f} %, roughness {best.smoothness_mps_per_step:.4f} m/s per step", dec)
+
+
 def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarray], curves: Mapping[int, Any],
            clf: pd.DataFrame | None) -> pd.DataFrame:
     """The paper's claims judged on this run (see the module docstring)."""
@@ -417,14 +593,18 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
         out.append(C.claim("RL's error std is below classic IBVS's (λ = 0.75)", paper5,
                            f"RL x {C.fmt_spread(rl.ex_std_px)}, y {C.fmt_spread(rl.ey_std_px)}; classic x "
                            f"{C.fmt_spread(cl.ex_std_px)}, y {C.fmt_spread(cl.ey_std_px)} px", dec))
-        g = best_gain(sweep)
-        best = sweep[sweep.gain == g].iloc[0]
-        dec = C.every({ax: C.greater(rl[f"e{ax}_std_px"], best[f"e{ax}_std_values"], names=("RL", f"classic λ={g:g}"),
-                                     higher_is_better=False) for ax in "xy"}, what="axes")
-        out.append(C.claim(f"RL's error std is below the best-tuned classic IBVS on our simulator (λ = {g:g}, "
-                           f"PO ≤ {MAX_TUNED_PO:g} %)", "not in the paper (λ = 0.75 was tuned for Gazebo)",
-                           f"classic λ={g:g}: x {best.ex_std_px:.1f}, y {best.ey_std_px:.1f} px, PO {best.po_ex_pct:.1f} / "
-                           f"{best.po_ey_pct:.1f} %, roughness {best.smoothness_mps_per_step:.4f} m/s per step", dec))
+        out.append(_tuned_claim(rl, sweep, (MAX_TUNED_PO, MAX_TUNED_PO), "the best-tuned",
+                                f"PO ≤ {MAX_TUNED_PO:g} %", "not in the paper (λ = 0.75 was tuned for Gazebo)",
+                                f"{MAX_TUNED_PO:g} % on both axes (a fixed limit)"))
+        # RL overshoots far more than 10 % on our simulator, so the row above holds classic to a tighter
+        # overshoot than RL itself; this one lets classic overshoot as much as RL does, axis by axis
+        po_x, po_y = rl_mean_po(rows)
+        out.append(_tuned_claim(rl, sweep, (po_x, po_y), "the overshoot-matched",
+                                f"PO ≤ RL's {po_x:.1f} / {po_y:.1f} %",
+                                "not in the paper (Table 5's 'percentage overshoot (PO)': RL 3.46 / 1.46 %, classic "
+                                "1.74 / 1.35 %, about matched there)",
+                                f"RL's own mean PO on each axis (the mean over {len(rl)} seeds of each seed's mean "
+                                "over its noise seeds)"))
         dec = C.every({ax: C.below(rl[f"e{ax}_mean_px"].abs(), 1.0, name=f"|mean e_{ax}| px") for ax in "xy"}, what="axes")
         out.append(C.claim("RL's mean error is under 1 px", "Table 5: -0.4 / -0.9 px",
                            f"x {C.fmt_spread(rl.ex_mean_px)}, y {C.fmt_spread(rl.ey_mean_px)} px", dec))
@@ -542,15 +722,18 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     for s, m in models.items():
         conv[f"rl{s}"] = static_convergence(rl_controller(m))
     curves = {s: r.extra.get("curve", []) for s, r in records.items()}
+    # Fig. 10 depends on shaping_{-1}, which the paper leaves open: the return under both conventions
+    fig10 = fig10_conventions(curves, models, FIG10_EPISODES.get(budget, FIG10_EPISODES["quick"]))
     # The classifiers of Tables 3-4 are trained by the run itself (no shipped weights). At full that is the paper's
     # scale (hours of CPU), so a run on shipped agents only (`navlab report --no-train`) leaves them out and says so.
     skip_clf = classifiers and cfg.budget == "full" and not training_allowed()
     clf = classifier_table(cfg, progress=progress) if classifiers and not skip_clf else None
     tables = {"rhomboid_runs": rows, "table5": pd.concat([table5_ours(rows), papers.table(STUDY, "table5").assign(
         approach=lambda d: d.approach + " (paper)")], ignore_index=True), "lambda_sweep": sweep.drop(
-        columns=["ex_std_values", "ey_std_values"])}
+        columns=["ex_std_values", "ey_std_values"]), "fig10_conventions": fig10}
     figures = {"rhomboid": P.plot_rhomboid(runs, params()), "lambda_frontier": P.plot_lambda_frontier(sweep, rows),
-               "convergence": P.plot_convergence(conv, params().dt), "training": P.plot_training(curves)}
+               "convergence": P.plot_convergence(conv, params().dt),
+               "training": P.plot_training(curves, zero_shift=reset_shaping_stats()[0])}
     if clf is not None:
         tables["classifier_runs"] = clf
         tables["table4"] = table4_ours(clf, "paper")

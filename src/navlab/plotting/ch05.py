@@ -118,16 +118,29 @@ def moving_average(x: Sequence[float], n: int = 100) -> np.ndarray:
     return np.concatenate([head, (c[n:] - c[:-n]) / n])
 
 
-def plot_training(curves: Mapping[int, Sequence[Sequence[float]]], window: int = 100):
-    """Fig. 10: episode return and the critic's summed Q per episode, moving average of ``window`` episodes."""
+def plot_training(curves: Mapping[int, Sequence[Sequence[float]]], window: int = 100,
+                  zero_shift: float | None = None):
+    """Fig. 10: episode return and the critic's summed Q per episode, moving average of ``window`` episodes.
+
+    ``zero_shift`` (the mean ``shaping_0`` of the start distribution,
+    :func:`navlab.experiments.ch05.reset_shaping_stats`) adds each seed's return curve moved by it, dashed: the
+    expected curve under ``first_shaping="zero"`` (the curves are recorded under ``"reset_state"``; the two differ
+    only in each episode's first reward, by its ``shaping_0``, and the record keeps no per-episode start, so only
+    the mean shift can be drawn).
+    """
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
     for seed, curve in curves.items():
         arr = np.asarray(curve, float)
         if arr.size == 0:
             continue
         ep = np.arange(1, len(arr) + 1)
-        axes[0].plot(ep, moving_average(arr[:, 1], window), label=f"seed {seed}")
+        line, = axes[0].plot(ep, moving_average(arr[:, 1], window), label=f"seed {seed}")
+        if zero_shift is not None:
+            axes[0].plot(ep, moving_average(arr[:, 1], window) + zero_shift, ls="--", color=line.get_color(),
+                         label=f"seed {seed}, shaping₋₁ = 0 (expected)")
         axes[1].plot(ep, moving_average(arr[:, 3], window), label=f"seed {seed}")
+    if zero_shift is not None:
+        axes[0].axhline(0.0, color="0.5", lw=0.8)
     axes[0].set_ylabel("episode return")
     axes[1].set_ylabel("accumulated Q per episode")
     for ax in axes:
