@@ -18,7 +18,7 @@ TEST_PATHS ?= tests notebooks
 # JupyterLab refuses to run as root unless told; containers and CI often are root
 LAB_FLAGS ?= $(if $(filter 0,$(shell id -u)),--allow-root)
 
-.PHONY: lab test hub-test report setup setup-test benchmarks assignments clean-venv
+.PHONY: lab test hub-test report book setup setup-test benchmarks assignments clean-venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,7 +28,7 @@ $(VENV)/.stamp-lab: pyproject.toml constraints.txt | $(BIN)/python
 	touch $@
 
 $(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course,hub]'
+	$(PIP) install --disable-pip-version-check -c constraints.txt -e '.[test,ray,course,hub,book]'
 	touch $@ $(VENV)/.stamp-lab
 
 # JupyterHub's proxy (configurable-http-proxy, a Node.js program) for the course hub and tests/deploy/, pinned
@@ -70,6 +70,14 @@ report: setup-test
 hub-test: setup-test
 	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -p no:xdist -rP --durations=5 \
 		--timeout=$(TEST_TIMEOUT) tests/deploy
+
+# the course book (book/, book/README.md): the six chapters executed at BUDGET (smoke: CI; `make book BUDGET=quick`:
+# the published book), their notes, the syllabus, the assignments' student copies (navlab course release), the
+# notation and the report, into book/_build/html/ (git-ignored); any warning (a cell error, a broken internal link
+# or citation) fails it. tests/test_book.py builds it at smoke during `make test`.
+BUDGET ?= smoke
+book: setup-test
+	$(BIN)/python book/navlab_book.py --budget $(BUDGET) --cell-timeout $(CELL_TIMEOUT)
 
 # the course's autograded assignments: otter assign -> course/_build/<name>/{student,autograder}
 # (git ignores course/_build; tests/test_course.py builds and grades them itself during `make test`)
