@@ -79,7 +79,7 @@ CONFIG: PerBudget[Ch02Config] = PerBudget(
     quick=Ch02Config(timesteps=30_000, keep_at=30_000, learning_rate=1e-4, buffer_size=30_000, learning_starts=1_000,
                      target_update_interval=1_000, log_every=1_000, optimize_memory=False, image=(36, 64),
                      n_starts=50, scene_variants=8, ultrasonic_repeats=10, budget="quick"),
-    # A full DQN (200 000 steps on 180 × 320 frames) runs for more than 4 CPU-hours (< 13.5 steps per CPU-second
+    # A full DQN (200 000 steps on 180 × 320 frames) runs for ≈ 4.6 CPU-hours (≈ 12 steps per CPU-second
     # measured on a 2-core EPYC, docs/ch02.md), so it writes its model, replay buffer and history every 20 000
     # steps into ch02_train.train_run_dir and resumes from there.
     full=Ch02Config(timesteps=200_000, keep_at=140_000, learning_rate=6e-6, buffer_size=50_000, learning_starts=1_000,
