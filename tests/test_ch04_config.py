@@ -38,3 +38,22 @@ def test_resolve_config_and_as_config():
     assert as_config(small) is small and as_config("full") is CONFIG.full
     with pytest.raises(ValueError, match="unknown budget"):
         as_config("huge")
+
+
+@pytest.mark.parametrize("record", [r for r in list_pretrained("ch04", source="shipped") if "_C_" in r.name],
+                         ids=lambda r: r.name)
+def test_shipped_records_were_trained_with_these_values(record):
+    """The values of CONFIG are the ones the shipped agents' records name (changing one would make the shipped
+    set a set of another config)."""
+    cfg = CONFIG(record.budget)
+    extra = record.extra
+    assert extra["curriculum_episodes"] == cfg.curriculum_episodes
+    ppo = ch04.PPO_SETTINGS[extra["ppo"]["name"]]
+    # PPO collects whole rollouts: learn(train_steps) stops at the first multiple of n_steps at or above it
+    assert cfg.train_steps <= extra["train_steps"] < cfg.train_steps + ppo.n_steps or "_D2_" in record.name
+    if "_D2_" in record.name:
+        assert extra["d2_episodes"] == cfg.d2_episodes
+    # the training curve: a validation score every eval_every timesteps up to train_steps (then one at the end)
+    steps = [h[0] for h in extra["eval_history"]]
+    n = cfg.train_steps // cfg.eval_every
+    assert steps[:n] == [cfg.eval_every * (k + 1) for k in range(n)], steps
