@@ -15,8 +15,8 @@ import pandas as pd
 
 from navlab.envs.wrappers import ShapedReward, TermFn
 
-__all__ = ["CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained", "fill_evaluation_cache", "finetune_with_term",
-           "finetune_control", "grid_name", "kit_metrics", "pretrained_grid_table", "shaped_env", "term_is_implemented"]
+__all__ = ["CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained", "fill_evaluation_cache",
+           "finetune_with_term", "finetune_control", "grid_name", "kit_metrics", "pretrained_grid_table", "shaped_env", "term_is_implemented"]
 
 
 @dataclass(frozen=True)
@@ -115,19 +115,20 @@ A2_CACHED_EPISODES = (5, 20, 200)
 def fill_evaluation_cache(seed: int = 0, progress: bool = True) -> list[str]:
     """Evaluate every pretrained grid agent of A2's scenario on the variations A2 reads
     (:data:`A2_CACHED_EPISODES`) into chapter 04's evaluation cache beside the agents (``navlab course cache``;
-    entries already there are kept). Returns the keys written or confirmed."""
+    entries already there are kept). Returns one line per evaluation cached or found there, e.g.
+    ``"CA1 C_1_2 s0: 20 variations"``."""
     from dataclasses import replace
 
     from tqdm.auto import tqdm
 
     from navlab.envs.usv import grid_names
 
-    keys = []
+    done = []
     for n in tqdm(A2_CACHED_EPISODES, desc="A2 evaluations", disable=not progress):
         for name in grid_names():
             _cached_evaluation(name, replace(CA1_TARGET, episodes=n), seed, write=True)
-            keys.append(f"{CA1_TARGET.scenario} {name} s{seed}: {n} variations")
-    return keys
+            done.append(f"{CA1_TARGET.scenario} {name} s{seed}: {n} variations")
+    return done
 
 
 def pretrained_grid_table(target: RewardTarget = CA1_TARGET, seed: int = 0, episodes: int | None = None,
