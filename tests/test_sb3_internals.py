@@ -146,3 +146,56 @@ def test_replay_samples_uses_the_models_vec_normalize():
     buf = _filled_buffer(1)
     got = replay_samples(buf, np.array([1, 2]), _Model())
     assert torch.all(got.observations == 1.0) and torch.all(got.rewards == -1.0)
+
+
+# ------------------------------------------------------------------------------ what SaferSAC's override reads
+def _sac(**kw):
+    from stable_baselines3 import SAC
+
+    return SAC("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=8, buffer_size=200, seed=0,
+               policy_kwargs={"net_arch": [8]}, device="cpu", **kw)
+
+
+def test_sample_action_has_the_signature_safersac_overrides():
+    import inspect
+
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    from navlab.agents.sb3.internals import SAMPLE_ACTION_PARAMETERS
+
+    assert tuple(inspect.signature(OffPolicyAlgorithm._sample_action).parameters) == SAMPLE_ACTION_PARAMETERS
+
+
+def test_last_obs_is_the_observation_learn_acts_on_next():
+    from navlab.agents.sb3.internals import last_obs
+
+    model = _sac()
+    with pytest.raises(RuntimeError, match="learn"):
+        last_obs(model)  # before any set-up SB3 has none
+    setup_learn(model, 50)
+    first = last_obs(model).copy()
+    assert first.shape == (1, 3) and np.array_equal(first, model._last_obs)  # the reset's observation
+    model.learn(20, reset_num_timesteps=False)
+    assert last_obs(model).shape == (1, 3) and not np.allclose(last_obs(model), first)  # it moved with the steps
+
+
+def test_progress_count_learning_rate_and_vec_normalize_read_what_sb3_uses():
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from navlab.agents.sb3.internals import count_updates, progress_remaining, update_learning_rate, vec_normalize_env
+
+    model = _sac(learning_rate=lambda p: 1e-3 * p)
+    assert progress_remaining(model) == 1.0
+    model.learn(40)
+    assert progress_remaining(model) == pytest.approx(0.0, abs=0.03)  # the end of the learn call
+    n = model._n_updates
+    assert n > 0 and count_updates(model, 3) == n + 3 == model._n_updates
+    model._current_progress_remaining = 0.5
+    update_learning_rate(model, model.actor.optimizer)
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(5e-4)  # the schedule at progress 0.5
+    assert vec_normalize_env(model) is None
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    from stable_baselines3 import SAC
+
+    normed = SAC("MlpPolicy", venv, learning_starts=10, buffer_size=100, policy_kwargs={"net_arch": [8]}, device="cpu")
+    assert vec_normalize_env(normed) is venv

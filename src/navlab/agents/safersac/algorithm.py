@@ -34,6 +34,8 @@ from stable_baselines3.common.utils import polyak_update
 from navlab.agents.safersac.aasp import adaptive_bounds_batch, map_action, zone_statistics
 from navlab.agents.safersac.fper import FPERReplayBuffer
 from navlab.agents.sb3.callbacks import LossRecorder  # re-exported: it lived here first
+from navlab.agents.sb3.internals import (count_updates, last_obs, progress_remaining, update_learning_rate,
+                                         vec_normalize_env)
 
 __all__ = ["AASPConfig", "SaferSAC", "LossRecorder"]
 
@@ -159,11 +161,11 @@ class SaferSAC(SAC):
         if self.num_timesteps < learning_starts and not (self.use_sde and self.use_sde_at_warmup):
             u = np.random.uniform(-1.0, 1.0, size=(n_envs, self.action_space.shape[0]))  # warm-up: uniform in A
         else:
-            unscaled, _ = super().predict(self._last_obs, deterministic=False)  # unmapped policy sample
+            unscaled, _ = super().predict(last_obs(self), deterministic=False)  # unmapped policy sample
             u = self.policy.scale_action(unscaled)
         if action_noise is not None:
             u = np.clip(u + action_noise(), -1, 1)
-        buffer_action = self._map_u(self._last_obs, u).astype(np.float32)  # Eq. 10: a^m, stored and executed
+        buffer_action = self._map_u(last_obs(self), u).astype(np.float32)  # Eq. 10: a^m, stored and executed
         return buffer_action, buffer_action
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False
@@ -183,7 +185,7 @@ class SaferSAC(SAC):
         chunks (a checkpointed paper-scale run) anneals exactly as one call over the stage would."""
         span = getattr(self, "beta_span", None)
         if span is None:
-            return 1.0 - self._current_progress_remaining
+            return 1.0 - progress_remaining(self)
         first, last = span
         return float(min(max((self.num_timesteps - first) / max(last - first, 1), 0.0), 1.0))
 
@@ -193,7 +195,7 @@ class SaferSAC(SAC):
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
-        self._update_learning_rate(optimizers)
+        update_learning_rate(self, optimizers)
         buf = self.replay_buffer
         prioritized = hasattr(buf, "update_priorities")
         if prioritized:  # β annealing toward 1 (Schaul et al.)
@@ -203,7 +205,7 @@ class SaferSAC(SAC):
 
         ent_coef_losses, ent_coefs, actor_losses, critic_losses = [], [], [], []
         for gradient_step in range(gradient_steps):
-            data = buf.sample(batch_size, env=self._vec_normalize_env)
+            data = buf.sample(batch_size, env=vec_normalize_env(self))
             discounts = data.discounts if data.discounts is not None else self.gamma
             weights = getattr(data, "weights", None)
             if self.use_sde:
@@ -258,8 +260,7 @@ class SaferSAC(SAC):
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
-        self._n_updates += gradient_steps
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/n_updates", count_updates(self, gradient_steps), exclude="tensorboard")
         self.logger.record("train/ent_coef", np.mean(ent_coefs))
         self.logger.record("train/actor_loss", np.mean(actor_losses))
         self.logger.record("train/critic_loss", np.mean(critic_losses))

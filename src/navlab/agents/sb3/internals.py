@@ -6,7 +6,15 @@ The chapters use SB3 through its public API (``learn``, ``predict``, ``collect_r
 * collecting **one** rollout outside ``learn`` (a fixed batch for the GAE / PPO exercises, ch03's
   A2C losses): ``collect_rollouts`` is public but needs the set-up that only ``learn`` performs;
 * reading **given** replay-buffer rows (ch02's DQN exercises and targets): ``ReplayBuffer.sample``
-  draws the indices itself.
+  draws the indices itself;
+* a SAC subclass that changes how actions are drawn and how it trains (ch06's SaferSAC: Eq. 10's ray
+  mapping inside ``_sample_action``, Eqs. 11-12 and FPER inside ``train``) needs the observation the
+  algorithm is about to act on (:func:`last_obs`), the progress of the current ``learn`` call
+  (:func:`progress_remaining`, for PER's β annealing), SB3's update counter (:func:`count_updates`), its
+  learning-rate schedule step (:func:`update_learning_rate`) and its ``VecNormalize`` (:func:`vec_normalize_env`).
+  Overriding ``OffPolicyAlgorithm._sample_action`` is itself SB3's extension point for a custom
+  exploration (it has no public name); :data:`SAMPLE_ACTION_PARAMETERS` is the signature the override
+  relies on, and the test pins it.
 
 Keeping both here, behind one function each, means an SB3 upgrade that renames or changes them
 breaks one module and ``tests/test_sb3_internals.py`` (which pins their behaviour on the SB3 version
@@ -79,3 +87,46 @@ def replay_samples(buffer: "ReplayBuffer", indices: np.ndarray, model: "BaseAlgo
     """
     env: Any = None if model is None else model._vec_normalize_env
     return buffer._get_samples(np.asarray(indices), env=env)
+
+
+#: ``OffPolicyAlgorithm._sample_action``'s parameters on the pinned SB3 (SaferSAC overrides it with these)
+SAMPLE_ACTION_PARAMETERS: tuple[str, ...] = ("self", "learning_starts", "action_noise", "n_envs")
+
+
+def last_obs(model: "BaseAlgorithm") -> Any:
+    """The observation ``model`` acts on at its next env step during ``learn`` (private ``_last_obs``).
+
+    Set by ``_setup_learn``'s reset and replaced after every step of ``collect_rollouts``; shape
+    ``(n_envs, *obs_shape)`` (a dict of such arrays for a ``Dict`` space). Raises ``RuntimeError``
+    before the model was ever set up to learn (SB3 leaves it ``None``).
+    """
+    obs = model._last_obs
+    if obs is None:
+        raise RuntimeError("the model has no current observation yet: call learn (or setup_learn) first")
+    return obs
+
+
+def progress_remaining(model: "BaseAlgorithm") -> float:
+    """SB3's progress of the current ``learn`` call, 1 at its start down to 0 at its end (private
+    ``_current_progress_remaining``: the value SB3's learning-rate schedules read)."""
+    return float(model._current_progress_remaining)
+
+
+def count_updates(model: "BaseAlgorithm", gradient_steps: int) -> int:
+    """Add ``gradient_steps`` to SB3's update counter (private ``_n_updates``, logged as
+    ``train/n_updates`` and saved with the model), as SB3's own ``train`` does; returns the new count."""
+    model._n_updates += int(gradient_steps)
+    return int(model._n_updates)
+
+
+def update_learning_rate(model: "BaseAlgorithm", optimizers: Any) -> None:
+    """Set each optimiser's learning rate from ``model``'s schedule at the current progress and log it
+    (private ``_update_learning_rate``, what SB3's ``train`` calls before its updates). Honours a
+    subclass's override (ch05's two-rate DDPG)."""
+    model._update_learning_rate(optimizers)
+
+
+def vec_normalize_env(model: "BaseAlgorithm") -> Any:
+    """``model``'s ``VecNormalize`` wrapper, or ``None`` (private ``_vec_normalize_env``; SB3's ``train``
+    passes it to ``replay_buffer.sample`` so that sampled observations and rewards are normalised)."""
+    return model._vec_normalize_env
