@@ -25,7 +25,7 @@ from navlab.envs import GridWorld
 # otter-grader comes with the `course` extra, which `make test` installs; without it the end-to-end
 # tests fail with navlab.course's message saying so (deliberately not skipped: CI must grade).
 
-ASSIGNMENTS = ["a1_tabular_control", "a2_reward_design", "a3_dqn", "a4_actor_critic", "a5_servoing"]
+ASSIGNMENTS = ["a1_tabular_control", "a2_reward_design", "a3_dqn", "a4_actor_critic", "a5_servoing", "a6_safersac"]
 
 #: One named wrong submission per assignment, graded end to end by the autograder: the worked solution with one
 #: plausible mistake, ``(solution line, mistaken line, the question that must lose points)``.
@@ -38,6 +38,8 @@ WRONG_SUBMISSIONS = {
     "a4_actor_critic": ("advantages = returns - values.detach()", "advantages = returns - values", "q2_losses"),
     "a5_servoing": ("critic_target(next_obs, actor_target(next_obs))", "critic_target(next_obs, actor(next_obs))",
                     "q4_critic_loss"),
+    "a6_safersac": ("soft_value = torch.min(q1_next, q2_next) - alpha * next_log_probs",
+                    "soft_value = torch.max(q1_next, q2_next) - alpha * next_log_probs", "q1_critic_loss"),
 }
 
 # nbclient's traitlets, not ours

@@ -3,7 +3,8 @@ of its own at the end, A5 (IBVS gain tuning and DDPG on chapter 05's servo world
 hidden test accepts the worked solution and rejects named wrong answers (one-line mutations of the
 solution, and the kit's own functions given as the answer); the training grade is the kit's noise
 rule over three seeds. End to end (build, ``otter run`` on the solution and on a named wrong submission, the
-student copy, the leak check) they go through tests/test_course.py with A1 and A2, once each.
+student copy, the leak check) they go through tests/test_course.py with A1 and A2, once each. A6 (SAC with the
+AASP on chapter 06's world) has the same kinds of tests in tests/test_course_a6.py.
 """
 
 from __future__ import annotations

@@ -292,13 +292,19 @@ def test_chapter_06_student_templates_are_unanswered_and_their_checks_say_so():
     assert "not answered" in ex.check_ray_map(ns["mapped"])
 
 
+#: the instructor copies run at both budgets a class uses: smoke (CI's) and quick (the classroom default, where
+#: the numbers mean something and a check tied to them can fail). Measured at quick, one at a time beside two
+#: training runs on the kit's 2-core container (22 December 2026): 01 298 s, 03 77 s, 04 39 s (cached evaluation),
+#: the others below in the closing note of that day; hence slow and a per-test timeout of 30 min.
+SOLUTION_RUNS = [(stem, budget) for stem in sorted(ALL_CHAPTERS) for budget in ("smoke", "quick")]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("stem, budget", [("02_dqn_depth_images", "smoke"), ("04_ppo_reward_tradeoffs_usv", "smoke"),
-                                          ("04_ppo_reward_tradeoffs_usv", "quick"), ("05_ddpg_ibvs", "smoke"),
-                                          ("06_safersac", "smoke")])
-def test_new_solution_notebooks_run_and_every_check_passes(tmp_path, stem, budget, monkeypatch):
-    """The instructor copy runs top to bottom (04 also at quick, the classroom budget); no check says
-    "not attempted" or fails."""
+@pytest.mark.timeout(1800)
+@pytest.mark.parametrize("stem, budget", SOLUTION_RUNS)
+def test_solution_notebooks_run_and_every_check_passes(tmp_path, stem, budget, monkeypatch):
+    """The instructor copy runs top to bottom at smoke and at quick; no check says "not attempted" or
+    fails, and every exercise prints its verdict."""
     from nbclient import NotebookClient
 
     from navlab.paths import REPO_ROOT
@@ -306,7 +312,7 @@ def test_new_solution_notebooks_run_and_every_check_passes(tmp_path, stem, budge
     monkeypatch.setenv("NAVLAB_BUDGET", budget)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(str(build_solution_notebook(SOLUTIONS_DIR / f"{stem}.yml", tmp_path)), as_version=4)
-    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
+    NotebookClient(nb, timeout=1200, kernel_name="python3", resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
     printed = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
                         if o.get("output_type") == "stream")
     assert "not attempted" not in printed and "not answered" not in printed

@@ -31,6 +31,11 @@ The package has one module per job:
   :func:`step_response` (part 1); :func:`a5_env`, :class:`DDPGSettings`, :data:`A5_SETTINGS`,
   :func:`make_servo_actor`, :func:`make_servo_critic`, :func:`evaluate_servo_actor`,
   :func:`servo_random_score`, :data:`A5_TARGET`, :func:`grade_ddpg_training` (part 2);
+* :mod:`navlab.course.a6_safersac` — what A6 (SAC with the AASP on chapter 06's navigation task) calls:
+  :func:`a6_env` (:class:`A6NavEnv`), :func:`a6_lidar_zones`, :data:`A6_THETA_OBS`, :data:`A6_DT`,
+  :data:`A6_V_BASE`, :data:`A6_OMEGA_BASE`, :class:`SACSettings`, :data:`A6_SETTINGS`, :func:`make_sac_actor`,
+  :func:`make_sac_critic`, :func:`a6_reference_command`, :func:`evaluate_sac_actor`, :func:`a6_random_score`,
+  :data:`A6_TARGET`, :func:`grade_sac_training`;
 * :mod:`navlab.course.command` — the command line::
 
     python -m navlab.course build [--out course/_build] [--run-tests] [NAME ...]
@@ -70,6 +75,10 @@ from navlab.course.a5_servoing import (A5_BAND, A5_ENV, A5_EVAL_STARTS, A5_GAINS
                                        A5_STEP_SECONDS, A5_STEP_STARTS, A5_TARGET, DDPGSettings, a5_env,
                                        evaluate_servo_actor, grade_ddpg_training, make_servo_actor,
                                        make_servo_critic, servo_random_score, step_response)
+from navlab.course.a6_safersac import (A6_DT, A6_ENV, A6_EPS, A6_EVAL_SEEDS, A6_OMEGA_BASE, A6_SETTINGS, A6_TARGET,
+                                       A6_THETA_OBS, A6_V_BASE, A6NavEnv, SACSettings, a6_env, a6_lidar_zones,
+                                       a6_random_score, a6_reference_command, evaluate_sac_actor,
+                                       grade_sac_training, make_sac_actor, make_sac_critic)
 from navlab.course.command import main
 from navlab.course.grading import TrainingTarget, own_code_problems
 from navlab.course.leaks import MasterCell, check_student_copy, master_secrets, master_tests, run_master_test, walk_master
@@ -108,4 +117,8 @@ __all__ = [
     "A5_BAND", "A5_ENV", "A5_EVAL_STARTS", "A5_GAINS", "A5_MAX_PO", "A5_SETTINGS", "A5_STEP_SECONDS",
     "A5_STEP_STARTS", "A5_TARGET", "DDPGSettings", "a5_env", "evaluate_servo_actor", "grade_ddpg_training",
     "make_servo_actor", "make_servo_critic", "servo_random_score", "step_response",
+    # A6
+    "A6_DT", "A6_ENV", "A6_EPS", "A6_EVAL_SEEDS", "A6_OMEGA_BASE", "A6_SETTINGS", "A6_TARGET", "A6_THETA_OBS",
+    "A6_V_BASE", "A6NavEnv", "SACSettings", "a6_env", "a6_lidar_zones", "a6_random_score", "a6_reference_command",
+    "evaluate_sac_actor", "grade_sac_training", "make_sac_actor", "make_sac_critic",
 ]
