@@ -14,6 +14,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # conf.py's own folder
 
 import navlab_book  # noqa: E402
 
+from navlab.nbexec import patch_output_widget_sync  # noqa: E402
+
+# MyST-NB executes the chapters with nbclient in this process: without the patch a figure drawn inside a widget's
+# Output (notebook 01's ε panel) can hang the build (navlab.nbexec says why)
+patch_output_widget_sync()
+
 project = "navlab"
 author = "the navlab authors"
 copyright = "the navlab authors, MIT licence"

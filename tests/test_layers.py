@@ -28,7 +28,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "navlab"
 
 CORE = {"navlab", "navlab.budget", "navlab.seeding", "navlab.paths", "navlab.papers", "navlab.pretrained",
-        "navlab.metrics", "navlab.sweep", "navlab.claims", "navlab.fileio", "navlab.evalcache"}
+        "navlab.metrics", "navlab.sweep", "navlab.claims", "navlab.fileio", "navlab.evalcache", "navlab.nbexec"}
 #: top-level part of navlab -> layer name
 LAYER_OF = {
     **{name: "core" for name in CORE},

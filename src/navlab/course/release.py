@@ -2,7 +2,7 @@
 
 ``navlab course release --out DIR`` (:func:`release`) writes, into ``DIR``:
 
-* the kit itself: ``README.md``, ``Makefile``, ``pyproject.toml``, ``constraints.txt``, ``binder/``,
+* the kit itself: ``README.md``, ``Makefile``, ``pyproject.toml``, ``constraints.txt``, ``conftest.py``, ``binder/``,
   ``environment.yml``, ``jupyter-config/``, ``src/``, ``data/``, ``docs/``, ``notebooks/``
   (the chapter notebooks are student copies already: committed without outputs or solutions);
 * ``course/README.md`` (the syllabus) and, per assignment, the **student copy** that ``otter assign``
@@ -50,7 +50,7 @@ from navlab.paths import REPO_ROOT
 
 #: What a student gets from the repository, as it is (paths relative to the repository root).
 RELEASED_PATHS: tuple[str, ...] = (
-    "README.md", "Makefile", "pyproject.toml", "constraints.txt", "environment.yml", ".gitignore",
+    "README.md", "Makefile", "pyproject.toml", "constraints.txt", "environment.yml", ".gitignore", "conftest.py",
     "jupyter-config", "binder", "src", "data", "docs", "notebooks", "course/README.md",
 )
 #: Paths no release may hold, whatever else it copies.
