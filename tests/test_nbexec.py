@@ -69,3 +69,47 @@ def test_a_figure_inside_an_output_widget_executes_and_stays_in_the_widget_state
     kinds = [o["output_type"] for o in captured[0]]
     assert "display_data" in kinds and "image/png" in captured[0][kinds.index("display_data")]["data"]
     assert any(o.get("text", "").strip() == "drawn" for o in captured[0] if o["output_type"] == "stream")
+
+
+def _notebook(folder, *sources):
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [nbformat.v4.new_code_cell(s) for s in sources]
+    path = folder / "nb.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_execute_notebook_passes_the_budget_runs_in_the_notebooks_folder_and_writes_the_copy(tmp_path, monkeypatch):
+    from navlab.cli import main
+    from navlab.nbexec import execute_notebook
+
+    monkeypatch.setenv("NAVLAB_BUDGET", "quick")
+    (tmp_path / "book").mkdir()
+    path = _notebook(tmp_path / "book", "import os\nprint(os.environ['NAVLAB_BUDGET'], os.path.basename(os.getcwd()))")
+    out = execute_notebook(path, tmp_path / "out.ipynb", budget="smoke")
+    assert nbformat.read(out, as_version=4).cells[0].outputs[0]["text"].split() == ["smoke", "book"]
+    assert nbformat.read(path, as_version=4).cells[0].outputs == []  # the notebook itself is untouched
+    assert main(["notebook", str(path), "--out", str(tmp_path / "cli.ipynb")]) == 0  # $NAVLAB_BUDGET: quick
+    assert "quick" in nbformat.read(tmp_path / "cli.ipynb", as_version=4).cells[0].outputs[0]["text"]
+
+
+def test_execute_notebook_refuses_bad_input_and_writes_nothing_on_a_cell_error(tmp_path, capsys):
+    from nbclient.exceptions import CellExecutionError
+
+    from navlab.budget import BudgetError
+    from navlab.cli import main
+    from navlab.nbexec import execute_notebook
+
+    path = _notebook(tmp_path, "x = 1", "raise RuntimeError('the third cell never runs')", "x = 3")
+    with pytest.raises(BudgetError):
+        execute_notebook(path, tmp_path / "out.ipynb", budget="huge")
+    with pytest.raises(ValueError, match="the notebook itself"):
+        execute_notebook(path, path)
+    with pytest.raises(ValueError, match="no notebook"):
+        execute_notebook(tmp_path / "missing.ipynb", tmp_path / "out.ipynb")
+    with pytest.raises(CellExecutionError, match="the third cell never runs"):
+        execute_notebook(path, tmp_path / "out.ipynb", budget="smoke")
+    assert not (tmp_path / "out.ipynb").exists()
+    assert main(["notebook", str(path), "--out", str(tmp_path / "out.ipynb"), "--budget", "smoke"]) == 2
+    assert "failed; nothing written" in capsys.readouterr().err and not (tmp_path / "out.ipynb").exists()

@@ -79,6 +79,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="fly the kit's shipped agents only; a chapter that would have to train is marked "
                          "'not run at <budget>' (what docs/report/ is built with: make report)")
     rp.add_argument("--no-progress", action="store_true")
+    nb = sub.add_parser("notebook", help="run a notebook headless at a budget and write the executed copy "
+                        "(nbclient with the kit's fix for a widget hang, navlab.nbexec)")
+    nb.add_argument("notebook", help="the notebook, e.g. notebooks/01_q_learning_vs_sarsa.ipynb")
+    nb.add_argument("--out", required=True, help="where the executed copy goes (never the notebook itself)")
+    nb.add_argument("--budget", default=None, help=budget_help)
+    nb.add_argument("--cell-timeout", type=int, default=None, help="seconds per cell (default: none)")
     co = sub.add_parser("course", help="build, grade or check the course's assignments, or write the student release "
                         "(needs navlab[course])",
                         description="Passed on to `python -m navlab.course`: build [names] [--out DIR], "
@@ -113,6 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(course_main(list(args.rest)) or 0)
         if args.command == "report":
             return _report(args)
+        if args.command == "notebook":
+            return _notebook(args)
         exp = get(args.experiment)
         budget = resolve_budget(args.budget)
         if args.command == "sweep":
@@ -123,6 +131,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _train(exp, budget, seeds, args, argv)
     except (KeyError, BudgetError, ValueError, OutputPathError, PretrainedBudgetError) as err:
         return _error(err.args[0] if isinstance(err, KeyError) else str(err))
+
+
+def _notebook(args: argparse.Namespace) -> int:
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
+
+    from navlab.nbexec import execute_notebook
+
+    budget = resolve_budget(args.budget)  # $NAVLAB_BUDGET or quick, as every other command
+    print(f"navlab: running {args.notebook} at budget {budget!r}")
+    try:
+        out = execute_notebook(args.notebook, args.out, budget=budget, cell_timeout=args.cell_timeout)
+    except (CellExecutionError, CellTimeoutError) as err:
+        return _error(f"a cell of {args.notebook} failed; nothing written\n{err}")
+    print(f"wrote {out}")
+    return 0
 
 
 def _run(exp: Experiment, budget: str, seeds: list[int], args: argparse.Namespace) -> int:

@@ -17,11 +17,18 @@ the zero-copy send (``Session.copy_threshold`` raised to 1 GB does not help); sw
 What the patch gives up: the kernel-side ``Output.outputs`` trait stays as the kernel set it. The executed
 notebook is unchanged: nbclient writes the captured outputs into the saved widget state itself, beside the
 send. A real front end (JupyterLab, the browser tests) never goes through nbclient and is not affected.
+
+``jupyter nbconvert --execute`` and ``papermill`` run nbclient unpatched, and with no cell timeout (papermill's
+default, or nbconvert's ``--ExecutePreprocessor.timeout=-1`` for a long run) a hung cell waits for ever:
+:func:`execute_notebook` (``navlab notebook``) is the kit's way to run a notebook headless.
 """
 
 from __future__ import annotations
 
-__all__ = ["patch_output_widget_sync"]
+import os
+from pathlib import Path
+
+__all__ = ["patch_output_widget_sync", "execute_notebook"]
 
 
 def _no_sync(self) -> None:  # noqa: ANN001 - replaces nbclient.output_widget.OutputWidget.sync_state
@@ -40,3 +47,45 @@ def patch_output_widget_sync() -> bool:
         return False
     OutputWidget.sync_state = _no_sync
     return True
+
+
+def execute_notebook(path: str | Path, out: str | Path, budget: str | None = None,
+                     cell_timeout: int | None = None, kernel_name: str = "python3") -> Path:
+    """Run the notebook ``path`` top to bottom in a fresh kernel and write the executed copy to ``out``.
+
+    ``budget`` (smoke | quick | full; default ``$NAVLAB_BUDGET``, else the notebook's own default) reaches the
+    kernel as ``$NAVLAB_BUDGET``, which every chapter's parameters cell reads. The kernel's working directory is
+    the notebook's folder (the notebooks' relative paths assume it). ``cell_timeout``: seconds per cell (``None``:
+    none; a full-budget cell trains for hours). The patch above is applied first. On a cell error nothing is
+    written and nbclient's ``CellExecutionError`` (the cell and its traceback) is raised. Returns ``out``.
+    """
+    import nbformat
+    from nbclient import NotebookClient
+
+    from navlab.budget import resolve_budget
+    from navlab.fileio import atomic_write_text
+
+    path, out = Path(path), Path(out)
+    if not path.is_file():
+        raise ValueError(f"no notebook at {path}")
+    if out.resolve() == path.resolve():
+        raise ValueError(f"--out {out} is the notebook itself: the committed notebooks stay without outputs")
+    if cell_timeout is not None and cell_timeout <= 0:
+        raise ValueError(f"cell_timeout must be a positive number of seconds or None, got {cell_timeout}")
+    env_budget = resolve_budget(budget) if budget is not None else None  # an unknown budget fails here, first
+    patch_output_widget_sync()
+    nb = nbformat.read(str(path), as_version=4)
+    before = os.environ.get("NAVLAB_BUDGET")
+    if env_budget is not None:
+        os.environ["NAVLAB_BUDGET"] = env_budget  # the kernel inherits this process's environment
+    try:
+        NotebookClient(nb, timeout=cell_timeout, kernel_name=kernel_name,
+                       resources={"metadata": {"path": str(path.resolve().parent)}}).execute()
+    finally:
+        if env_budget is not None:
+            if before is None:
+                os.environ.pop("NAVLAB_BUDGET", None)
+            else:
+                os.environ["NAVLAB_BUDGET"] = before
+    atomic_write_text(out, nbformat.writes(nb))
+    return out
