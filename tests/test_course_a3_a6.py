@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from navlab import course
-from navlab.course.leaks import hidden_test_outcomes
+from navlab.course.leaks import hidden_test_failures, hidden_test_outcomes
 
 pytestmark = pytest.mark.filterwarnings("ignore:Traits should be given as instances:DeprecationWarning")
 
@@ -89,14 +89,7 @@ def _outcomes(name, question, namespace):
 
 def _fails_with(name, question, namespace):
     """The assertion messages of the failing hidden tests of ``question``."""
-    messages = []
-    for hidden, source in course.master_tests(course.master_notebook(name))[question]:
-        if hidden:
-            try:
-                course.run_master_test(source, namespace)
-            except Exception as err:  # noqa: BLE001 - any failure is a rejection
-                messages.append(str(err))
-    return messages
+    return hidden_test_failures(course.master_notebook(name), question, namespace)
 
 
 # ------------------------------------------------------------------------------ the grading rule

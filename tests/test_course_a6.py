@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from navlab import course
-from navlab.course.leaks import hidden_test_outcomes
+from navlab.course.leaks import hidden_test_failures, hidden_test_outcomes
 
 pytestmark = pytest.mark.filterwarnings("ignore:Traits should be given as instances:DeprecationWarning")
 
@@ -111,14 +111,7 @@ def _outcomes(question: str, namespace) -> list[bool]:
 
 
 def _fails_with(question: str, namespace) -> list[str]:
-    messages = []
-    for hidden, source in course.master_tests(course.master_notebook(NAME))[question]:
-        if hidden:
-            try:
-                course.run_master_test(source, namespace)
-            except Exception as err:  # noqa: BLE001 - any failure is a rejection
-                messages.append(str(err))
-    return messages
+    return hidden_test_failures(course.master_notebook(NAME), question, namespace)
 
 
 # ------------------------------------------------------------------------------ the world

@@ -75,17 +75,8 @@ def execute_notebook(path: str | Path, out: str | Path, budget: str | None = Non
     env_budget = resolve_budget(budget) if budget is not None else None  # an unknown budget fails here, first
     patch_output_widget_sync()
     nb = nbformat.read(str(path), as_version=4)
-    before = os.environ.get("NAVLAB_BUDGET")
-    if env_budget is not None:
-        os.environ["NAVLAB_BUDGET"] = env_budget  # the kernel inherits this process's environment
-    try:
-        NotebookClient(nb, timeout=cell_timeout, kernel_name=kernel_name,
-                       resources={"metadata": {"path": str(path.resolve().parent)}}).execute()
-    finally:
-        if env_budget is not None:
-            if before is None:
-                os.environ.pop("NAVLAB_BUDGET", None)
-            else:
-                os.environ["NAVLAB_BUDGET"] = before
+    env = {**os.environ, **({"NAVLAB_BUDGET": env_budget} if env_budget is not None else {})}
+    NotebookClient(nb, timeout=cell_timeout, kernel_name=kernel_name,
+                   resources={"metadata": {"path": str(path.resolve().parent)}}).execute(env=env)  # the kernel's env
     atomic_write_text(out, nbformat.writes(nb))
     return out

@@ -162,6 +162,19 @@ def hidden_test_outcomes(master: str | Path, question: str, namespace: Mapping[s
     return results
 
 
+def hidden_test_failures(master: str | Path, question: str, namespace: Mapping[str, Any]) -> list[str]:
+    """The messages of the hidden tests of ``question`` in ``master`` that fail against ``namespace`` (empty: all
+    pass): how tests of the kit show *which* named mistake a hidden test reports."""
+    messages = []
+    for hidden, source in master_tests(master)[question]:
+        if hidden:
+            try:
+                run_master_test(source, namespace)
+            except Exception as err:  # noqa: BLE001 - any failure is a rejection
+                messages.append(str(err))
+    return messages
+
+
 def check_student_copy(built: Any) -> list[str]:
     """Problems with a student copy: hidden tests or solution lines that appear in it.
 
