@@ -214,12 +214,22 @@ def sphinx_command(html: Path, doctrees: Path, warnings: Path, cell_timeout: int
             "-w", str(warnings), *[a for k, v in settings.items() for a in ("-D", f"{k}={v}")], str(srcdir), str(html)]
 
 
-def release_student_copies(out: Path, env: dict[str, str]) -> None:
+def release_student_copies(out: Path, env: dict[str, str], release: Path | None = None) -> None:
     """``navlab course release --out OUT`` (otter assign + the leak check), keeping only what the book reads:
-    the assignments' student copies and RELEASE.json. A failed release (a leak) fails the build."""
+    the assignments' student copies and RELEASE.json. A failed release (a leak) fails the build.
+
+    ``release``: a student release already written (``navlab course release``'s output; the tests build one per
+    session for the release tests and the book) to take the student copies from instead of releasing again."""
     if out.exists():
         shutil.rmtree(out)
-    subprocess.run([sys.executable, "-m", "navlab.course", "release", "--out", str(out)], cwd=REPO, env=env, check=True)
+    if release is not None:
+        if not (release / "RELEASE.json").is_file():
+            raise FileNotFoundError(f"{release} is not a student release (no RELEASE.json)")
+        shutil.copytree(release / "course" / "assignments", out / "course" / "assignments")
+        shutil.copy2(release / "RELEASE.json", out / "RELEASE.json")
+    else:
+        subprocess.run([sys.executable, "-m", "navlab.course", "release", "--out", str(out)], cwd=REPO, env=env,
+                       check=True)
     keep = {"course", "RELEASE.json"}
     for child in out.iterdir():
         if child.name not in keep:
@@ -240,10 +250,11 @@ def build_env(budget: str, base: dict[str, str] | None = None) -> dict[str, str]
 
 
 def build(budget: str = "smoke", cell_timeout: int = DEFAULT_CELL_TIMEOUT,
-          base_env: dict[str, str] | None = None) -> BuildReport:
+          base_env: dict[str, str] | None = None, release: Path | None = None) -> BuildReport:
     """Build the book into ``book/_build/html`` at ``budget``; raises ``subprocess.CalledProcessError`` when the
     release or Sphinx fails (Sphinx's warnings are in ``book/_build/warnings.log``). ``base_env`` (default: this
-    process's environment) is what the release and the notebooks' kernels see, less ``MPLBACKEND``."""
+    process's environment) is what the release and the notebooks' kernels see, less ``MPLBACKEND``. ``release``:
+    an existing student release to take the assignments' student copies from (default: release afresh)."""
     from navlab.budget import resolve_budget
 
     budget = resolve_budget(budget)  # an unknown budget fails here, with the valid ones, not in a notebook
@@ -253,7 +264,7 @@ def build(budget: str = "smoke", cell_timeout: int = DEFAULT_CELL_TIMEOUT,
         if stale.exists():
             shutil.rmtree(stale)
     t0 = time.monotonic()
-    release_student_copies(REPO / STUDENT_DIR, env)
+    release_student_copies(REPO / STUDENT_DIR, env, release)
     t1 = time.monotonic()
     cmd = sphinx_command(html, doctrees, BUILD / "warnings.log", cell_timeout)
     print("+ " + " ".join(cmd), flush=True)

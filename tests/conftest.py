@@ -36,3 +36,48 @@ def _close_figures():
 def _isolated_user_agents(tmp_path_factory, monkeypatch):
     """Every test sees an empty user-trained agent folder: tests never read or write results/pretrained."""
     monkeypatch.setenv("NAVLAB_USER_PRETRAINED", str(tmp_path_factory.mktemp("user_pretrained")))
+
+
+# ------------------------------------------------------------------ artefacts built once per session
+# The six assignments (otter assign) and the student release are read by tests/test_course.py, the release tests
+# and the book: built once per session for all of them (tests/session_once.py), instead of once per reader.
+
+
+def _built_or_fail(result: dict, what: str) -> dict:
+    if not result["ok"]:
+        pytest.fail(f"{what} failed:\n{result['error']}", pytrace=False)
+    return result
+
+
+@pytest.fixture(scope="session")
+def course_build(tmp_path_factory):
+    """Every assignment built once with ``otter assign`` (:func:`navlab.course.build_assignments`, each build
+    leak-checked). Returns ``(folder, {name: build seconds})``; tests read it and write elsewhere."""
+    from pathlib import Path
+
+    from session_once import once
+
+    def build(folder):
+        from navlab import course
+
+        return {"folder": str(folder), "build_seconds": {b.name: b.seconds for b in course.build_assignments(folder, progress=False)}}
+
+    result = _built_or_fail(once(tmp_path_factory, "course_build", build), "building the assignments")
+    return Path(result["folder"]), result["build_seconds"]
+
+
+@pytest.fixture(scope="session")
+def course_release(tmp_path_factory, course_build):
+    """The whole student release (``navlab course release``: every assignment's student copy), written once from
+    :func:`course_build`. Returns the released tree; tests must not write into it."""
+    from pathlib import Path
+
+    from session_once import once
+
+    def build(folder):
+        from navlab.course.release import release
+
+        report = release(folder / "navlab-student", build=course_build[0])
+        return {"tree": str(report.out), "summary": report.summary()}
+
+    return Path(_built_or_fail(once(tmp_path_factory, "course_release", build), "the student release")["tree"])

@@ -1,9 +1,9 @@
 """The course book (``make book``, ``book/``): built once at smoke, then read the way a visitor would.
 
-The build (``book/navlab_book.py``: the student release, then Sphinx + MyST-NB executing the six chapters,
-strict) runs once per test session, whatever the number of pytest workers: the first worker to need it
-builds under a file lock and the others reuse its result, because every build writes the same
-``book/_build/``. The checks on it:
+The build (``book/navlab_book.py``: the student copies of the session's student release, then Sphinx + MyST-NB
+executing the six chapters, strict) runs once per test session, whatever the number of pytest workers: the
+first worker to need it builds under a file lock and the others reuse its result (tests/session_once.py),
+because every build writes the same ``book/_build/``. The checks on it:
 
 * every chapter page (notebooks 01-06) exists and carries figures (``<img>`` of executed outputs), and so
   does every chapter's notes page;
@@ -15,7 +15,7 @@ builds under a file lock and the others reuse its result, because every build wr
 
 The checks are shown rejecting wrong answers on small inputs: the link check on a tiny HTML tree with a
 broken link, the error check on a page with a traceback, and book/conf.py itself on a tiny project with a
-broken link and with a failing cell (the build must fail on each, and pass once both are fixed).
+broken link and a failing cell (the build must fail and name both, and pass once both are fixed).
 
 Without the book's tools (``make setup-test`` installs the extras ``book`` and ``course``) or chromium the
 slow tests are skipped with the install line; under ``CI=true`` that is a failure instead.
@@ -24,12 +24,10 @@ slow tests are skipped with the install line; under ``CI=true`` that is a failur
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -78,39 +76,30 @@ def _require(reason: str | None, what: str) -> None:
         pytest.skip(f"{what} skipped: {reason}")
 
 
-def _session_dir(tmp_path_factory) -> Path:
-    """A folder every worker of this pytest session shares (xdist's workers each have their own basetemp, in one
-    session folder), and no other session does."""
-    base = tmp_path_factory.getbasetemp()
-    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
-
-
 @pytest.fixture(scope="module")
-def built_book(tmp_path_factory) -> Path:
-    """The book built at smoke into book/_build/html, once per session (file lock across xdist workers)."""
+def built_book(tmp_path_factory, course_release) -> Path:
+    """The book built at smoke into book/_build/html, once per session (tests/session_once.py: a file lock across
+    xdist workers), from the session's student release (tests/conftest.py's course_release, which the release
+    tests read too) instead of a release of its own."""
     _require(_book_missing_reason(), "the book build")
-    from filelock import FileLock
+    from session_once import once
 
-    shared = _session_dir(tmp_path_factory)
-    record = shared / "navlab_book_build.json"
-    with FileLock(str(shared / "navlab_book_build.lock")):
-        if not record.is_file():
-            t0 = time.monotonic()
-            try:
-                # like every test, the build's notebooks see an empty user-agent folder (tests/conftest.py)
-                env = dict(os.environ, NAVLAB_USER_PRETRAINED=str(tmp_path_factory.mktemp("book_user_pretrained")))
-                report = book.build("smoke", base_env=env)
-                result = {"ok": True, "html": str(report.html), "release_s": report.release_s, "sphinx_s": report.sphinx_s}
-            except subprocess.CalledProcessError as err:
-                log = book.BUILD / "warnings.log"
-                tail = "\n".join(log.read_text(errors="replace").splitlines()[-40:]) if log.is_file() else "(no warnings.log)"
-                result = {"ok": False, "error": f"{err}\nSphinx's warnings (book/_build/warnings.log):\n{tail}"}
-            result["seconds"] = time.monotonic() - t0
-            record.write_text(json.dumps(result))
-        result = json.loads(record.read_text())
+    def build(folder):
+        # like every test, the build's notebooks see an empty user-agent folder (tests/conftest.py)
+        env = dict(os.environ, NAVLAB_USER_PRETRAINED=str(folder / "user_pretrained"))
+        try:
+            report = book.build("smoke", base_env=env, release=course_release)
+        except subprocess.CalledProcessError as err:
+            log = book.BUILD / "warnings.log"
+            tail = "\n".join(log.read_text(errors="replace").splitlines()[-40:]) if log.is_file() else "(no warnings.log)"
+            raise RuntimeError(f"{err}\nSphinx's warnings (book/_build/warnings.log):\n{tail}") from None
+        return {"html": str(report.html), "release_s": report.release_s, "sphinx_s": report.sphinx_s}
+
+    result = once(tmp_path_factory, "navlab_book_build", build)
     if not result["ok"]:
         pytest.fail(f"the book did not build at smoke: {result['error']}", pytrace=False)
-    print(f"[book] built in {result['seconds']:.0f} s (release {result['release_s']:.0f} s, sphinx {result['sphinx_s']:.0f} s)")
+    print(f"[book] built in {result['seconds']:.0f} s (student copies {result['release_s']:.0f} s, "
+          f"sphinx {result['sphinx_s']:.0f} s)")
     return Path(result["html"])
 
 
@@ -193,8 +182,10 @@ def test_bibliography_has_every_study_and_only_what_it_knows():
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_the_book_s_configuration_fails_on_a_broken_link_and_on_a_cell_error(tmp_path):
-    """book/conf.py with the book's sphinx-build flags, on a three-page project: fixed, it builds; with one
-    broken link, or with one failing cell, the build fails and says where."""
+    """book/conf.py with the book's sphinx-build flags, on a three-page project: fixed, it builds; with a broken
+    link and a failing cell, the build fails and its warnings name both. (One broken build shows both: with
+    ``--keep-going`` every warning is reported, and ``-W`` makes any one of them fail the build; the fixed build
+    shows that nothing else does. Two Sphinx runs instead of three: each starts Sphinx and a kernel.)"""
     _require(_book_missing_reason(), "the book's strictness check")
     import nbformat
 
@@ -215,10 +206,12 @@ def test_the_book_s_configuration_fails_on_a_broken_link_and_on_a_cell_error(tmp
 
     ok = sphinx(project("ok", "nb.ipynb", "print(6 * 7)"))
     assert ok.returncode == 0, ok.stdout[-3000:] + ok.stderr[-3000:]
-    bad_link = sphinx(project("bad_link", "missing.md", "print(6 * 7)"))
-    assert bad_link.returncode != 0 and "missing" in (tmp_path / "bad_link" / "warnings.log").read_text()
-    bad_cell = sphinx(project("bad_cell", "nb.ipynb", "1 / 0"))
-    assert bad_cell.returncode != 0 and "ZeroDivisionError" in (tmp_path / "bad_cell" / "warnings.log").read_text()
+    assert (tmp_path / "ok" / "warnings.log").read_text().strip() == ""
+    bad = sphinx(project("bad", "missing.md", "1 / 0"))
+    warnings = (tmp_path / "bad" / "warnings.log").read_text()
+    assert bad.returncode != 0, bad.stdout[-3000:]
+    assert "missing" in warnings and "page" in warnings, warnings  # the broken link, named with its page
+    assert "ZeroDivisionError" in warnings and "nb" in warnings, warnings  # the failing cell, with its notebook
 
 
 # ------------------------------------------------------------------------------------------- the book

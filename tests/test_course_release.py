@@ -16,7 +16,7 @@ import pytest
 
 pytest.importorskip("otter", reason="the course extra (otter-grader) builds the student copies")
 
-from navlab.course import otter_tools  # noqa: E402
+from navlab.course import list_assignments  # noqa: E402
 from navlab.course.leaks import master_secrets  # noqa: E402
 from navlab.course.otter_tools import CourseError  # noqa: E402
 from navlab.course.release import check_release, release, worked_solution_lines  # noqa: E402
@@ -27,25 +27,21 @@ A1_MASTER = REPO_ROOT / "course" / "assignments" / A1 / f"{A1}.ipynb"
 
 
 @pytest.fixture(scope="module")
-def a1_build(tmp_path_factory) -> Path:
-    """A1 built once with ``otter assign`` (the release copies its student folder)."""
-    out = tmp_path_factory.mktemp("build")
-    otter_tools.build_assignment(A1, out)
-    return out
+def a1_build(course_build) -> Path:
+    """The session's assignments, built once with ``otter assign`` (tests/conftest.py's course_build)."""
+    return course_build[0]
 
 
 @pytest.fixture(scope="module")
-def released(a1_build, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("rel") / "navlab-student"
-    report = release(out, build=a1_build, names=[A1])
-    assert report.out == out.resolve() and report.assignments == [A1]
-    assert "leak check clean" in report.summary()
-    return out
+def released(course_release) -> Path:
+    """The session's whole student release (tests/conftest.py's course_release), read only."""
+    return course_release
 
 
 def test_release_holds_the_kit_and_student_copies_only(released):
+    names = list_assignments()
     for rel in ("README.md", "Makefile", "pyproject.toml", "constraints.txt", "src/navlab/__init__.py",
-                "data/maps", "docs/ch04.md", "course/README.md", f"course/assignments/{A1}/{A1}.ipynb"):
+                "data/maps", "docs/ch04.md", "course/README.md", *(f"course/assignments/{n}/{n}.ipynb" for n in names)):
         assert (released / rel).exists(), rel
     notebooks = sorted(p.name for p in (released / "notebooks").glob("*.ipynb"))
     assert notebooks == sorted(p.name for p in (REPO_ROOT / "notebooks").glob("*.ipynb"))
@@ -53,13 +49,14 @@ def test_release_holds_the_kit_and_student_copies_only(released):
         assert not (released / rel).exists(), rel
     assert not list(released.rglob("*autograder*.zip"))
     meta = json.loads((released / "RELEASE.json").read_text())
-    assert meta["assignments"] == [A1] and meta["leak_check"] == "clean" and len(meta["commit"]) >= 7
-    # the student copy is otter's, not the master: no solution block and no hidden test in it
-    text = (released / "course" / "assignments" / A1 / f"{A1}.ipynb").read_text()
-    assert "BEGIN SOLUTION" not in text and "# HIDDEN" not in text.upper()
+    assert meta["assignments"] == names and meta["leak_check"] == "clean" and len(meta["commit"]) >= 7
+    # each student copy is otter's, not the master: no solution block and no hidden test in it
+    for n in names:
+        text = (released / "course" / "assignments" / n / f"{n}.ipynb").read_text()
+        assert "BEGIN SOLUTION" not in text and "# HIDDEN" not in text.upper(), n
     # no tests/ in the release: its `make test` runs the notebooks
     assert "TEST_PATHS ?= notebooks" in (released / "Makefile").read_text()
-    assert check_release(released, [A1_MASTER]) == []
+    assert check_release(released, [REPO_ROOT / "course" / "assignments" / n / f"{n}.ipynb" for n in names]) == []
 
 
 def _tree_with(tmp_path: Path, rel: str, text: str) -> Path:
