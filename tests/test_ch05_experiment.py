@@ -37,6 +37,43 @@ def test_classic_on_the_rhomboid_is_deterministic_and_sensible():
     assert a.ex_std_px.iloc[0] != a.ex_std_px.iloc[1]
 
 
+def test_rhomboid_without_pixel_noise_is_one_deterministic_run_per_controller():
+    """noise_px=0, the agents' training condition: classic IBVS has one row (repeating a noise-free run adds
+    nothing), the rows say their noise, and the run differs from the noisy one only by the noise."""
+    a, runs = ch05.rhomboid_table({}, "smoke", noise_px=0.0)
+    b, _ = ch05.rhomboid_table({}, "smoke", noise_px=0.0)
+    pd.testing.assert_frame_equal(a, b)
+    assert len(a) == 1 and a.noise_px.tolist() == [0.0] and list(runs) == ["classic"]
+    noisy, _ = ch05.rhomboid_table({}, "smoke")
+    assert len(noisy) == ch05.CONFIG.smoke.noise_seeds and (noisy.noise_px == ch05.NOISE_PX).all()
+    # noise roughens the commands: the noise-free run is smoother than every noisy one
+    assert (a.smoothness_mps_per_step.iloc[0] < noisy.smoothness_mps_per_step).all()
+    with pytest.raises(ValueError, match="noise_px"):
+        ch05.rhomboid_table({}, "smoke", noise_px=-1.0)
+
+
+def test_noise_free_claims_judge_rl_seeds_against_the_one_classic_run():
+    rows = _fake_rows([30, 31, 30.5], [40]).assign(noise_px=0.0)
+    table = ch05.claims(_fake_rows([30, 31, 30.5], [40, 40.2]), _fake_sweep(), {}, {}, None, rows)
+    C.validate_claims(table)
+    free = table[table.claim.str.contains("no pixel noise")]
+    assert len(free) == 2
+    std = free[free.claim.str.contains("error std")].iloc[0]
+    smooth = free[free.claim.str.contains("smoother")].iloc[0]
+    assert std.holds == "yes" and "deterministic: one run" in std.ours  # 30-31 px against classic's 40 px
+    assert smooth.holds == "yes"  # RL 0.0050-0.0052 against classic's 0.01 m/s per step
+    # the wrong direction is refuted: RL rougher than the noise-free classic run
+    rough = rows.assign(smoothness_mps_per_step=np.where(rows.approach == "RL", 0.03, 0.01))
+    row = ch05.noise_free_claims(rough, "Table 5")[1]
+    assert row["holds"] == "no"
+    # rows with pixel noise are refused: they are not the training condition
+    with pytest.raises(ValueError, match="noise_px=0"):
+        ch05.noise_free_claims(rows.assign(noise_px=1.0), "Table 5")
+    # without the noise-free rows the table has no such claim (the old call still works)
+    assert not ch05.claims(_fake_rows([30, 31, 30.5], [40, 40.2]), _fake_sweep(), {}, {}, None).claim.str.contains(
+        "no pixel noise").any()
+
+
 def test_higher_gain_tracks_tighter_but_rougher():
     s = ch05.lambda_sweep("smoke", gains=(0.5, 3.0))
     lo, hi = s.iloc[0], s.iloc[1]

@@ -10,7 +10,7 @@ Pipeline, top to bottom:
 2. :func:`rhomboid_table` runs classic IBVS (λ = 0.75, mean interaction matrix) and each RL seed on
    the §5.3.2 rhomboid (:func:`navlab.envs.servo.rhomboid_path`) with the same lag, saturation and
    pixel-noise seeds, and measures Table 5's metrics (:func:`tracking_metrics`) plus the smoothness
-   of the commands.
+   of the commands; again without pixel noise (``noise_px=0``), the condition the agents trained in.
 3. :func:`lambda_sweep` runs classic IBVS over a grid of gains (the fair comparison: λ = 0.75 was
    tuned for Gazebo, not for this simulator); :data:`SWEEP` exposes it to ``navlab sweep ch05``.
    :func:`tuned_gain` picks the tuned λ under a PO limit: 10 % on both axes (:data:`MAX_TUNED_PO`), or RL's own
@@ -38,6 +38,7 @@ from navlab import claims as C
 from navlab.envs.servo import (FIRST_SHAPING, ServoEnv, ServoParams, TrackingRun, project_corners, rhomboid_path,
                                roi_error, rollout_tracking, shaping)
 from navlab.experiments import ch05_train as T
+from navlab.experiments.ch05_claims import noise_free_claims, q_rises_within_seeds, training_curve_stats
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch05_config import CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
 from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained, training_allowed
@@ -193,18 +194,25 @@ METRICS = ["ex_mean_px", "ex_std_px", "ey_mean_px", "ey_std_px", "ex_ss_px", "ey
 
 
 def rhomboid_table(models: Mapping[int, Any], cfg: Ch05Config | str | None = None,
-                   gain: float = PAPER_GAIN) -> tuple[pd.DataFrame, dict]:
+                   gain: float = PAPER_GAIN, noise_px: float = NOISE_PX) -> tuple[pd.DataFrame, dict]:
     """Per-run metrics of classic IBVS (one row per noise seed, ``cfg.noise_seeds`` of them) and each RL
     seed (one row per seed and noise seed); returns ``(rows, runs)`` with the raw :class:`TrackingRun` of
-    each controller. ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
-    noise = list(range(as_config(cfg).noise_seeds))
+    each controller. ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one).
+
+    ``noise_px``: σ of the Gaussian noise on each detected corner (px). The default, 1 px, is the chapter's
+    Table 5; ``0`` is the condition the agents were trained in (no pixel noise), where a run is deterministic, so
+    one "noise seed" is run and classic IBVS has one row.
+    """
+    if noise_px < 0 or not np.isfinite(noise_px):
+        raise ValueError(f"rhomboid_table: noise_px is a standard deviation in px (>= 0), got {noise_px!r}")
+    noise = list(range(as_config(cfg).noise_seeds)) if noise_px > 0 else [0]
     dt = params().dt
-    runs = {"classic": rhomboid_run(classic_controller(gain), noise)}
+    runs = {"classic": rhomboid_run(classic_controller(gain), noise, noise_px)}
     frames = [tracking_metrics(runs["classic"], dt).assign(approach="Classic", seed=-1, noise_seed=noise, gain=gain)]
     for seed, model in models.items():
-        runs[f"rl{seed}"] = rhomboid_run(rl_controller(model), noise)
+        runs[f"rl{seed}"] = rhomboid_run(rl_controller(model), noise, noise_px)
         frames.append(tracking_metrics(runs[f"rl{seed}"], dt).assign(approach="RL", seed=seed, noise_seed=noise, gain=np.nan))
-    return pd.concat(frames, ignore_index=True), runs
+    return pd.concat(frames, ignore_index=True).assign(noise_px=float(noise_px)), runs
 
 
 def table5_ours(rows: pd.DataFrame) -> pd.DataFrame:
@@ -503,50 +511,6 @@ def fig10_conventions(curves: Mapping[int, Any], models: Mapping[int, Any],
 
 
 # ------------------------------------------------------------------------------------------ claims
-def training_curve_stats(curve: Sequence[Sequence[float]]) -> dict[str, float]:
-    """From ``[[timestep, return, q_mean, q_sum], ...]``: late return (last 20 % of episodes) and
-    Q early (episodes 10-30 %) vs late (last 20 %)."""
-    arr = np.asarray(curve, float)
-    n = len(arr)
-    if n < 10:
-        return {"late_return": np.nan, "q_early": np.nan, "q_late": np.nan, "episodes": n}
-    late = arr[int(0.8 * n):]
-    early = arr[int(0.1 * n):max(int(0.3 * n), int(0.1 * n) + 1)]
-    return {"late_return": float(late[:, 1].mean()), "q_early": float(early[:, 2].mean()),
-            "q_late": float(late[:, 2].mean()), "episodes": n}
-
-
-def _q_windows(curve: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
-    """Per-episode mean Q of the early window (episodes 10-30 %) and the late one (last 20 %), as in
-    :func:`training_curve_stats` (empty arrays under 10 episodes)."""
-    arr = np.asarray(curve, float)
-    n = len(arr)
-    if n < 10:
-        return np.empty(0), np.empty(0)
-    return arr[int(0.1 * n):max(int(0.3 * n), int(0.1 * n) + 1), 2], arr[int(0.8 * n):, 2]
-
-
-def q_rises_within_seeds(curves: Mapping[int, Any]) -> C.Decision:
-    """"Q keeps rising", judged within each seed (paired), then over seeds with :func:`navlab.claims.every`.
-
-    Each seed's curve carries Q per episode (``[timestep, return, q_mean, q_sum]``): its late Q (last 20 % of
-    episodes) must lie above its own early Q (episodes 10-30 %) beyond its own episode-to-episode spread
-    (:func:`navlab.claims.greater` on the per-episode values of the two windows), and every seed must rise: one
-    seed whose Q falls beyond its noise refutes it. Comparing the seeds' early and late means across seeds
-    instead would mix the seeds' different Q scales into the noise; pairing within each seed removes them.
-    (Episodes next to each other are correlated, so the per-episode spread is a rough measure of a seed's noise;
-    the non-overlap of mean ± std ranges keeps the rule conservative.)
-    """
-    per_seed = {}
-    for s, c in curves.items():
-        early, late = _q_windows(c)
-        per_seed[f"seed {s}"] = (C.greater(late, early, names=("Q late", "Q early")) if early.size and late.size
-                                 else C.undetermined("fewer than 10 recorded episodes"))
-    if not per_seed:
-        return C.undetermined("rule: Q late above Q early within each seed; no training curve")
-    return C.every(per_seed, what="seeds (each against its own early Q)")
-
-
 def _tuned_claim(rl: pd.DataFrame, sweep: pd.DataFrame, limit: tuple[float, float], which: str, limit_text: str,
                  paper: str, limit_rule: str) -> dict[str, str]:
     """One "RL's error std is below <which> classic IBVS" row: the classic λ of :func:`tuned_gain` under the
@@ -581,8 +545,13 @@ def _tuned_claim(rl: pd.DataFrame, sweep: pd.DataFrame, limit: tuple[float, floa
 
 
 def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarray], curves: Mapping[int, Any],
-           clf: pd.DataFrame | None) -> pd.DataFrame:
-    """The paper's claims judged on this run (see the module docstring)."""
+           clf: pd.DataFrame | None, rows_noise_free: pd.DataFrame | None = None) -> pd.DataFrame:
+    """The paper's claims judged on this run (see the module docstring).
+
+    ``rows_noise_free``: :func:`rhomboid_table` with ``noise_px=0``, the condition the agents trained in. Given, the
+    two claims that pixel noise moves most (error std, smoothness) are judged there too, so that the verdict at
+    1 px is not read as the agents' own roughness: they never saw noise while training.
+    """
     out = []
     cl = rows[rows.approach == "Classic"]
     rl = rows[rows.approach == "RL"].groupby("seed")[METRICS].mean()
@@ -617,6 +586,8 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
         out.append(C.claim("RL's commands are smoother (mean |Δa| per step)", "§5.3.2: 'slightly lower oscillatory response'",
                            f"RL {C.fmt_spread(rl.smoothness_mps_per_step, '{:.4f}')}, classic "
                            f"{C.fmt_spread(cl.smoothness_mps_per_step, '{:.4f}')} m/s per step", dec))
+        if rows_noise_free is not None:
+            out += noise_free_claims(rows_noise_free, paper5)
     else:
         for text, paper in (("RL's error std is below classic IBVS's (λ = 0.75)", paper5),
                             ("RL's mean error is under 1 px", "Table 5"), ("RL's steady-state error is under 0.5 px", "Table 5"),
@@ -717,6 +688,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     seeds = list(cfg.seeds) if seeds is None else list(seeds)
     models, records = load_models(seeds, cfg, progress)
     rows, runs = rhomboid_table(models, cfg)
+    # the agents trained without pixel noise: the same run without it, beside the chapter's 1 px (#21)
+    rows0, _ = rhomboid_table(models, cfg, noise_px=0.0)
     sweep = lambda_sweep(cfg)
     conv = {"classic": static_convergence(classic_controller())}
     for s, m in models.items():
@@ -729,7 +702,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     skip_clf = classifiers and cfg.budget == "full" and not training_allowed()
     clf = classifier_table(cfg, progress=progress) if classifiers and not skip_clf else None
     tables = {"rhomboid_runs": rows, "table5": pd.concat([table5_ours(rows), papers.table(STUDY, "table5").assign(
-        approach=lambda d: d.approach + " (paper)")], ignore_index=True), "lambda_sweep": sweep.drop(
+        approach=lambda d: d.approach + " (paper)")], ignore_index=True), "table5_noise_free": table5_ours(rows0),
+        "lambda_sweep": sweep.drop(
         columns=["ex_std_values", "ey_std_values"]), "fig10_conventions": fig10}
     figures = {"rhomboid": P.plot_rhomboid(runs, params()), "lambda_frontier": P.plot_lambda_frontier(sweep, rows),
                "convergence": P.plot_convergence(conv, params().dt),
@@ -741,7 +715,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         if (clf.split == "grouped").any():
             tables["table4_grouped"] = table4_ours(clf, "grouped")
         figures["tradeoff"] = P.plot_tradeoff(tables["table4"], papers.table(STUDY, "table4"))
-    table = claims(rows, sweep, conv, curves, clf)
+    table = claims(rows, sweep, conv, curves, clf, rows0)
     if skip_clf:
         table = C.claims_table([*table.to_dict("records"), C.claim(
             "Tables 3-4: the CNN classifiers (every CNN beats HOG + LR/SVM; CNN5 the best trade-off)",
