@@ -245,6 +245,24 @@ def test_train_runs_resume_and_record(tmp_path, monkeypatch):
     assert rec.budget == "smoke" and rec.algorithm_path == "navlab.agents.sb3.ddpg:TwoRateDDPG"
     assert rec.extra["steps_reached"] == ch05.CONFIG.smoke.train_steps and rec.extra["quality_floor"]["metric"]
     assert "navlab train ch05" in rec.command
+    # the same run also gives its last weights (the paper's agent), kept when the run reached the budget
+    last = read_record(paths[1], "user")
+    assert [rec.name, last.name] == ["ddpg_seed0", "ddpg_last_seed0"] and last.extra["weights"] == "last"
+    assert last.extra["selected_step"] == smoke.train_steps and "weights" not in rec.extra
+    assert (T.run_dir(0, smoke) / "last_smoke.zip").is_file() and T.last_path(0, smoke).name == "last_smoke.zip"
+    import torch
+
+    want = T.load_last(0, smoke).actor.state_dict()
+    got = ch05.load_models([0], smoke, weights="last")[0][0].actor.state_dict()
+    assert all(torch.equal(want[k], got[k]) for k in want)
+    # the last weights are not the selected policy unless the last validation was the best
+    sel_step = T.selection(T.read_state(0, smoke), smoke)["step"]
+    assert rec.extra["selected_step"] == sel_step
+    # a budget the run has not reached has no last weights, and says so
+    with pytest.raises(FileNotFoundError, match="holds no weights at 2000 steps"):
+        T.last_path(0, dataclasses.replace(smoke, train_steps=2000))
+    with pytest.raises(ValueError, match="weights"):
+        ch05.train("smoke", [0], progress=False, weights=("best",))
 
 
 # the values of the per-field config before it became one Ch05Config per budget (issue #20), with the
@@ -267,8 +285,12 @@ OLD_CONFIG = {
 @pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
 def test_config_values_are_those_of_the_per_field_config(budget):
     cfg = ch05.CONFIG(budget)
-    got = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "budget"}
+    got = {k: v for k, v in dataclasses.asdict(cfg).items() if k not in ("budget", "agent_weights")}
     assert got == OLD_CONFIG[budget] and cfg.budget == budget
+    # added for #21 (the paper's agent is the run's last weights); the selected policy until those are shipped
+    assert cfg.agent_weights == "selected"
+    with pytest.raises(ValueError, match="agent_weights"):
+        dataclasses.replace(cfg, agent_weights="best")
     assert ch05.default_seeds(budget) == list(OLD_CONFIG[budget]["seeds"])
     assert ch05.as_config(budget) is cfg and ch05.as_config(cfg) is cfg
     assert dataclasses.replace(cfg, budget="custom") == cfg  # the label is left out of comparisons

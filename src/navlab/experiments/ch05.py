@@ -40,7 +40,7 @@ from navlab.envs.servo import (FIRST_SHAPING, ServoEnv, ServoParams, TrackingRun
 from navlab.experiments import ch05_train as T
 from navlab.experiments.ch05_claims import noise_free_claims, q_rises_within_seeds, training_curve_stats
 from navlab.experiments.base import Experiment, ExperimentResult
-from navlab.experiments.ch05_config import CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
+from navlab.experiments.ch05_config import AGENT_WEIGHTS, CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
 from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained, training_allowed
 from navlab.sweep import Sweep, SweepRun
 
@@ -64,8 +64,12 @@ def params() -> ServoParams:
 
 
 # ------------------------------------------------------------------------------------------ agents
-def agent(seed: int) -> str:
-    return agent_name("ddpg", f"seed{int(seed)}")
+def agent(seed: int, weights: str = "selected") -> str:
+    """The agent's name: ``ddpg_seed<N>`` for the validation-selected policy, ``ddpg_last_seed<N>`` for the run's
+    last weights (:attr:`Ch05Config.agent_weights`)."""
+    if weights not in AGENT_WEIGHTS:
+        raise ValueError(f"weights must be one of {AGENT_WEIGHTS}, got {weights!r}")
+    return agent_name("ddpg", f"seed{int(seed)}" if weights == "selected" else f"last_seed{int(seed)}")
 
 
 def _command(budget: str, seed: int, ship: bool) -> str:
@@ -73,16 +77,28 @@ def _command(budget: str, seed: int, ship: bool) -> str:
     return f"navlab train ch05 --budget {budget} --seed {seed}" + (" --ship" if ship else "")
 
 
-def train_agent(seed: int, cfg: Ch05Config, progress: bool = False) -> tuple[Any, dict[str, Any]]:
-    """Train (or resume) RL-IBVS run ``seed`` to ``cfg.train_steps``; returns ``(best policy, record extra)``."""
+def train_agent(seed: int, cfg: Ch05Config, progress: bool = False,
+                weights: str = "selected") -> tuple[Any, dict[str, Any]]:
+    """Train (or resume) RL-IBVS run ``seed`` to ``cfg.train_steps``; returns ``(policy, record extra)``: the
+    validation-selected policy (``weights="selected"``) or the run's last weights (``"last"``)."""
     budget, steps = cfg.budget, cfg.train_steps
     state = T.train_seed(seed, cfg, progress=progress)
-    model = T.load_best(seed, cfg)
-    sel = T.selection(state, cfg)
-    val = T.validation_score(model, params())
-    if abs(val["score"] - sel["score"]) > 1e-3:
-        raise RuntimeError(f"seed {seed}: the loaded checkpoint scores {val['score']:.4f} on validation, the "
-                           f"selection recorded {sel['score']:.4f} (step {sel['step']}); the run folder is inconsistent")
+    if weights == "last":
+        model = T.load_last(seed, cfg)
+        val = T.validation_score(model, params())
+        sel = {"step": steps, **val}
+        note = ("the run's last weights, at the budget's step count (the paper's agent: 'the weights obtained at "
+                "episode 1400', §5.3.1); scored on the fixed validation starts, not selected on them")
+    elif weights == "selected":
+        model = T.load_best(seed, cfg)
+        sel = T.selection(state, cfg)
+        val = T.validation_score(model, params())
+        if abs(val["score"] - sel["score"]) > 1e-3:
+            raise RuntimeError(f"seed {seed}: the loaded checkpoint scores {val['score']:.4f} on validation, the "
+                               f"selection recorded {sel['score']:.4f} (step {sel['step']}); the run folder is inconsistent")
+        note = "checkpoint chosen on fixed validation starts (ch05_train.VALIDATION_SEED), never on the rhomboid"
+    else:
+        raise ValueError(f"weights must be one of {AGENT_WEIGHTS}, got {weights!r}")
     wall = [e for e in state.get("chunk_wall", []) if e[0] <= steps]
     extra = {
         "train_steps": int(steps), "steps_reached": int(state["steps_done"]),
@@ -98,15 +114,19 @@ def train_agent(seed: int, cfg: Ch05Config, progress: bool = False) -> tuple[Any
         # fall more than max(5 px, 25 %) below the score the agent was selected with
         "quality_floor": {"metric": "validation_score", "min": round(val["score"] - max(5.0, 0.25 * abs(val["score"])), 2),
                           "episodes": T.N_VALIDATION},
-        "note": "checkpoint chosen on fixed validation starts (ch05_train.VALIDATION_SEED), never on the rhomboid",
+        "note": note,
     }
+    if weights == "last":
+        extra["weights"] = "last"  # absent for the selected policy, as in the agents shipped before it existed
     return model, extra
 
 
-def get_agent(seed: int, cfg: Ch05Config, progress: bool = False) -> tuple[Any, Any]:
-    """The RL-IBVS agent of ``seed``: a pretrained one of ``cfg.budget`` or larger, else trained now to ``cfg``."""
-    return get_or_train(CHAPTER, agent(seed), env_params=T.env_params(),
-                        train_fn=lambda: train_agent(seed, cfg, progress), budget=cfg.budget, seed=seed,
+def get_agent(seed: int, cfg: Ch05Config, progress: bool = False, weights: str | None = None) -> tuple[Any, Any]:
+    """The RL-IBVS agent of ``seed``: a pretrained one of ``cfg.budget`` or larger, else trained now to ``cfg``;
+    ``weights`` (default ``cfg.agent_weights``): ``"selected"`` or ``"last"``."""
+    weights = cfg.agent_weights if weights is None else weights
+    return get_or_train(CHAPTER, agent(seed, weights), env_params=T.env_params(),
+                        train_fn=lambda: train_agent(seed, cfg, progress, weights), budget=cfg.budget, seed=seed,
                         command=_command(cfg.budget, seed, False))
 
 
@@ -120,15 +140,20 @@ def agent_quality(record: Any, episodes: int) -> float:
 
 
 def train(budget: str, seeds: Sequence[int], progress: bool = True, command: str = "navlab train ch05",
-          ship: bool = False, force: bool = False) -> list[Path]:
-    """``navlab train ch05``: train (resume) each seed's run to the budget and save its selected policy."""
+          ship: bool = False, force: bool = False, weights: Sequence[str] = AGENT_WEIGHTS) -> list[Path]:
+    """``navlab train ch05``: train (resume) each seed's run to the budget and save its selected policy and its
+    last weights (``weights``: the ones to save; the run is trained once for both)."""
     cfg = CONFIG(budget)
     budget = cfg.budget
+    bad = [w for w in weights if w not in AGENT_WEIGHTS]
+    if bad or not weights:
+        raise ValueError(f"weights must be some of {AGENT_WEIGHTS}, got {list(weights)!r}")
     out = []
     for seed in seeds:
-        model, extra = train_agent(seed, cfg, progress)
-        out.append(save_pretrained(model, CHAPTER, agent(seed), command=_command(budget, seed, ship), seed=seed,
-                                   budget=budget, env_params=T.env_params(), extra=extra, ship=ship, force=force))
+        for w in weights:
+            model, extra = train_agent(seed, cfg, progress, w)
+            out.append(save_pretrained(model, CHAPTER, agent(seed, w), command=_command(budget, seed, ship), seed=seed,
+                                       budget=budget, env_params=T.env_params(), extra=extra, ship=ship, force=force))
     return out
 
 
@@ -666,14 +691,15 @@ def _classifier_claims(clf: pd.DataFrame) -> list[dict]:
 
 
 # ------------------------------------------------------------------------------------------ run
-def load_models(seeds: Sequence[int], cfg: Ch05Config | str | None,
-                progress: bool = False) -> tuple[dict[int, Any], dict[int, Any]]:
+def load_models(seeds: Sequence[int], cfg: Ch05Config | str | None, progress: bool = False,
+                weights: str | None = None) -> tuple[dict[int, Any], dict[int, Any]]:
     """RL agents per seed (pretrained of ``cfg.budget`` or larger, else trained now) and their records.
-    ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
+    ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one); ``weights`` (default
+    ``cfg.agent_weights``): the validation-selected policies or the runs' last weights."""
     cfg = as_config(cfg)
     models, records = {}, {}
     for s in seeds:
-        models[s], records[s] = get_agent(s, cfg, progress)
+        models[s], records[s] = get_agent(s, cfg, progress, weights)
     return models, records
 
 

@@ -35,6 +35,11 @@ class Ch05Config:
         cnns: the CNNs of Table 2 trained.
         grouped_models: the classifiers also trained on the split grouped by source image (``None``: all).
         difficulty: synthetic image difficulty.
+        agent_weights: which weights of each training run the chapter's tables use: ``"selected"`` (the
+            checkpoint with the best score on the fixed validation starts) or ``"last"`` (the run's weights at
+            ``train_steps``: the paper's choice, "the weights obtained at episode 1400", §5.3.1). Every budget uses
+            ``"selected"`` until the full runs' last weights are shipped (``ddpg_last_seed<N>``, #21); the other
+            choice is then the sensitivity.
         budget: the budget this config was made for: it names the training run's folder and milestone
             and the agents' records (``"custom"`` for one built by hand). A label: left out of comparisons;
             agent records store the budget they were trained at, not this object.
@@ -53,7 +58,16 @@ class Ch05Config:
     cnns: tuple[str, ...]
     grouped_models: tuple[str, ...] | None
     difficulty: str = "medium"
+    agent_weights: str = "selected"
     budget: str = field(default="custom", compare=False)
+
+    def __post_init__(self) -> None:
+        if self.agent_weights not in AGENT_WEIGHTS:
+            raise ValueError(f"Ch05Config.agent_weights must be one of {AGENT_WEIGHTS}, got {self.agent_weights!r}")
+
+
+#: the two weight choices of a training run (see :attr:`Ch05Config.agent_weights`)
+AGENT_WEIGHTS = ("selected", "last")
 
 
 CONFIG: PerBudget[Ch05Config] = PerBudget(

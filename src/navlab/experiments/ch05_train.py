@@ -3,7 +3,9 @@
 One run per seed lives in ``results/ch05/train/seed<N>/`` (git-ignored; ``$NAVLAB_CH05_RUNS`` moves
 it): ``latest.zip`` + ``latest_replay.pkl`` (the model and its replay buffer after the last chunk),
 ``best.zip`` (the policy with the best validation score so far; each improvement is also kept as
-``best_step<N>.zip``, so a smaller budget's selection survives a longer run) and ``state.json`` (steps done,
+``best_step<N>.zip``, so a smaller budget's selection survives a longer run), ``last_<budget>.zip`` (the
+weights when the run reaches a budget's step count: the paper's agent is the last one, §5.3.1's "obtained at
+episode 1400") and ``state.json`` (steps done,
 per-episode return and Q, validation history, wall time). Training runs in chunks of ``cfg.eval_every``
 steps (the budget's :class:`~navlab.experiments.ch05_config.Ch05Config`, which the caller passes in);
 after each chunk the policy is scored on fixed *validation* episodes (:data:`VALIDATION_SEED`, never
@@ -34,7 +36,7 @@ from navlab.fileio import atomic_write_text
 from navlab.paths import REPO_ROOT
 
 __all__ = ["VALIDATION_SEED", "validation_starts", "validation_score", "run_dir", "train_seed", "read_state",
-           "env_params", "load_best", "best_path", "selection"]
+           "env_params", "load_best", "best_path", "selection", "last_path", "load_last"]
 
 VALIDATION_SEED = 50_505
 N_VALIDATION = 12
@@ -116,6 +118,29 @@ def best_path(seed: int, cfg: Ch05Config | None = None) -> Path:
     return folder / "best.zip"
 
 
+def last_path(seed: int, cfg: Ch05Config) -> Path:
+    """The run's weights at ``cfg.train_steps``: ``last_<budget>.zip``, or ``latest.zip`` while the run stands
+    exactly there (a run made before ``last_<budget>.zip`` was kept). Raises ``FileNotFoundError`` when neither
+    holds them (the run stopped short of the budget, or went past it without keeping them)."""
+    folder = run_dir(seed, cfg)
+    kept = folder / f"last_{cfg.budget}.zip"  # written at the budget's own step count (CONFIG), not a hand-made one
+    if kept.exists() and cfg.budget in BUDGETS and CONFIG(cfg.budget).train_steps == cfg.train_steps:
+        return kept
+    state = read_state(seed, cfg)
+    if state is not None and state["steps_done"] == cfg.train_steps and (folder / "latest.zip").exists():
+        return folder / "latest.zip"
+    done = state["steps_done"] if state is not None else 0
+    raise FileNotFoundError(f"run {folder} holds no weights at {cfg.train_steps} steps (it stands at {done}); "
+                            f"train it to the {cfg.budget} budget first")
+
+
+def load_last(seed: int, cfg: Ch05Config) -> Any:
+    """The last weights of run ``seed`` at ``cfg.train_steps`` (a :class:`TwoRateDDPG`; see :func:`last_path`)."""
+    from navlab.agents.sb3.ddpg import TwoRateDDPG
+
+    return TwoRateDDPG.load(last_path(seed, cfg), device="cpu")
+
+
 def load_best(seed: int, cfg: Ch05Config | None = None) -> Any:
     """The best-validated policy of run ``seed`` (a :class:`TwoRateDDPG`) for ``cfg`` (see :func:`best_path`)."""
     from navlab.agents.sb3.ddpg import TwoRateDDPG
@@ -182,11 +207,12 @@ def _train_seed(seed: int, cfg: Ch05Config, progress: bool, steps: int | None, f
             state["best"] = {"step": state["steps_done"], **val}
         state["wall_s"] = round(state["wall_s"] + time.time() - t0, 1)
         state.setdefault("chunk_wall", []).append([state["steps_done"], state["wall_s"]])
-        for b in BUDGETS:  # the selected policy of each budget the run passes
+        save_checkpoint(model, latest, replay=True)
+        for b in BUDGETS:  # the selected policy and the last weights of each budget the run passes
             if CONFIG(b).train_steps == state["steps_done"]:
                 shutil.copyfile(folder / "best.zip", folder / f"best_{b}.zip")
+                shutil.copyfile(latest, folder / f"last_{b}.zip")
                 state.setdefault("milestones", {})[b] = {"wall_s": state["wall_s"], **state["best"]}
-        save_checkpoint(model, latest, replay=True)
         atomic_write_text(folder / "state.json", json.dumps(state) + "\n")
         if bar is not None:
             bar.update(chunk)
