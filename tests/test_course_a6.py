@@ -249,12 +249,16 @@ def test_a6_hidden_tests_reject_the_kits_functions(tmp_path):
 
 # ------------------------------------------------------------------------------ training graded (slow)
 @pytest.mark.slow
-def test_a6_training_grade_accepts_the_solution_and_rejects_a_loop_that_does_not_learn(tmp_path):
+def test_a6_training_grade_accepts_the_solution_and_rejects_a_loop_that_does_not_learn(tmp_path, monkeypatch):
     source = _source()
     ns = _module(source, tmp_path, "a6sol")
-    scores, decision = course.grade_sac_training(ns["train_sac"])
-    assert decision.holds == "yes", (scores, decision.evidence)
-    assert min(scores) > course.A6_TARGET.threshold + 50  # the threshold is far below every seed of the solution
+    # the hidden test trains the loop on seeds 0-2 through course.grade_sac_training: its scores are read from that
+    # one call (a spy), instead of training the solution a second time for them
+    graded, real = [], course.grade_sac_training
+    monkeypatch.setattr(course, "grade_sac_training", lambda fn, *a, **k: graded.append((fn, real(fn, *a, **k))) or graded[-1][1])
     assert _outcomes("q4_train", ns) == [True]
+    [(fn, (scores, decision))] = graded
+    assert fn is ns["train_sac"] and decision.holds == "yes", (scores, decision.evidence)
+    assert min(scores) > course.A6_TARGET.threshold + 50  # the threshold is far below every seed of the solution
     frozen = _module(_mutated(source, "            actor_opt.step()", "            pass"), tmp_path, "a6frozen")
     assert _outcomes("q4_train", frozen) == [False]
