@@ -64,6 +64,7 @@ def main() -> None:
             H.fit_linear(name, feats[np.r_[tr, va]], data.labels[np.r_[tr, va]], H.C_GRID_PAPER, seed=0)
             fit = time.perf_counter() - t0
             rows.append((name, fit * runs, fit * runs, f"cross-validated fit {fit:.1f} s"))
+            print(f"  {name}: cross-validated fit {fit:.1f} s", flush=True)
             continue
         spec = V.TABLE2[name]
         x = V.prepare(data.images, spec.channels)

@@ -304,3 +304,31 @@ def test_classifier_table_is_reproducible_and_has_both_splits():
     assert set(a.split) == {"paper", "grouped"}
     t4 = ch05.table4_ours(a, "paper")
     assert list(t4.classifier) == ["CNN5", "CNN6", "L2R-LR", "L-SVM"] and (t4.ms_per_image > 0).all()
+
+
+def test_classifier_sweep_gives_the_table_s_rows_one_file_per_fit(tmp_path):
+    """`navlab sweep ch05 --set study=classifiers` (the paper's scale runs there, resumable): one result file per
+    fit, and the rows read back are classifier_table's, fit for fit (the same splits from each test's generator)."""
+    from navlab.cli import main
+    from navlab.sweep import load_results
+
+    out = tmp_path / "clf"
+    assert main(["sweep", "ch05", "--budget", "smoke", "--set", "study=classifiers", "--set", "models=CNN6,L2R-LR",
+                 "--out", str(out), "--no-progress"]) == 0
+    files = sorted(p.name for p in out.glob("*.json"))
+    # smoke: 2 tests; CNN6 on the paper split only (grouped_models = CNN5, L2R-LR), L2R-LR on both
+    assert files == sorted(f"clf_smoke_test{t}_{s}_{m}.json" for t in (0, 1)
+                           for s, m in (("paper", "CNN6"), ("paper", "L2R-LR"), ("grouped", "L2R-LR")))
+    swept = ch05.classifier_rows_from_sweep(load_results(out))
+    table = ch05.classifier_table("smoke")
+    table = table[table.classifier.isin(["CNN6", "L2R-LR"])].reset_index(drop=True)
+    cols = ["test", "split", "classifier", "set", "n_train", "n_test", "C", "epochs"] + ch05.SCORE_COLS
+    pd.testing.assert_frame_equal(swept[cols], table[cols])
+    # the λ sweep is unchanged and the options are checked
+    assert [r.run_id for r in ch05.SWEEP.runs("smoke", [0], {})] == [f"gain{g:g}_mean" for g in ch05.CONFIG.smoke.gains]
+    with pytest.raises(ValueError, match="CNN9"):
+        ch05.SWEEP.runs("smoke", [0], {"study": "classifiers", "models": "CNN9"})
+    with pytest.raises(ValueError, match="study"):
+        ch05.SWEEP.runs("smoke", [0], {"study": "cnn"})
+    with pytest.raises(ValueError, match="study=classifiers"):
+        ch05.SWEEP.runs("smoke", [0], {"models": "CNN5"})

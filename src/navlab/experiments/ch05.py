@@ -39,6 +39,9 @@ from navlab.envs.servo import (FIRST_SHAPING, ServoEnv, ServoParams, TrackingRun
                                roi_error, rollout_tracking, shaping)
 from navlab.experiments import ch05_train as T
 from navlab.experiments.ch05_claims import noise_free_claims, q_rises_within_seeds, training_curve_stats
+from navlab.experiments.ch05_classifiers import (SCORE_COLS, classifier_fit, classifier_rows_from_sweep,  # noqa: F401
+                                              classifier_sweep_one, classifier_sweep_runs, classifier_table,
+                                              table4_ours, tradeoff_distance)
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch05_config import AGENT_WEIGHTS, CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
 from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained, training_allowed
@@ -272,16 +275,45 @@ def lambda_sweep(cfg: Ch05Config | str | None = None, gains: Sequence[float] | N
 
 
 def _sweep_runs(budget: str, seeds: Sequence[int], options: Mapping[str, str]) -> list[SweepRun]:
-    """``navlab sweep ch05``: one run per λ of the budget's grid."""
+    """``navlab sweep ch05``: one run per λ of the budget's grid; with ``--set study=classifiers`` one run per
+    classifier fit of the budget (Tables 3-4; ``--set models=CNN5,CNN6`` keeps those)."""
     cfg = CONFIG(budget)
+    study = options.get("study", "lambda")
+    if study == "classifiers":
+        from navlab.vision import cnn as V
+        from navlab.vision import hog as H
+
+        models = [m.strip() for m in options["models"].split(",") if m.strip()] if options.get("models") else None
+        known = [*V.TABLE2, *H.LINEAR_MODELS]
+        bad = [m for m in models or [] if m not in known]
+        if bad:
+            raise ValueError(f"models: unknown classifier(s) {', '.join(bad)}; known: {', '.join(known)}")
+        return classifier_sweep_runs(cfg, models)
+    if study != "lambda":
+        raise ValueError(f"study must be 'lambda' (the classic-IBVS gains) or 'classifiers', got {study!r}")
+    if options.get("models"):
+        raise ValueError("models= is an option of --set study=classifiers")
     mode = options.get("mode", "mean")
     return [SweepRun(f"gain{g:g}_{mode}", {"gain": float(g), "mode": mode, "noise_seeds": cfg.noise_seeds})
             for g in cfg.gains]
 
 
-SWEEP = Sweep(runs=_sweep_runs, run_one=sweep_lambda_one,
-              options={"mode": "interaction-matrix estimate: current, desired or mean (default)"},
-              summarise=lambda results: pd.DataFrame(results))
+def sweep_run_one(params: Mapping[str, Any]) -> dict[str, Any]:
+    """One run of ``navlab sweep ch05`` (top-level, picklable): a λ of the sweep, or a classifier fit."""
+    return classifier_sweep_one(params) if params.get("study") == "classifiers" else sweep_lambda_one(params)
+
+
+def _summarise(results: list[dict]) -> pd.DataFrame:
+    clf = classifier_rows_from_sweep(results)
+    return clf if len(clf) else pd.DataFrame(results)
+
+
+SWEEP = Sweep(runs=_sweep_runs, run_one=sweep_run_one,
+              options={"mode": "interaction-matrix estimate: current, desired or mean (default)",
+                       "study": "lambda (default: the classic-IBVS gains) or classifiers (Tables 3-4, one run per fit)",
+                       "models": "with study=classifiers: the classifiers to fit, e.g. CNN5,CNN6,L2R-LR (default: all "
+                                 "of the budget's)"},
+              summarise=_summarise)
 
 
 MAX_TUNED_PO = 10.0
@@ -344,95 +376,6 @@ def static_convergence(controller: Callable, steps: int = 400) -> np.ndarray:
     run = rollout_tracking(controller, np.zeros((steps, 2)), starts, p, 0.0,
                            [np.random.default_rng(0) for _ in starts])
     return np.linalg.norm(run.error_px, axis=2).mean(axis=1)
-
-
-# ------------------------------------------------------------------------------------------ classifiers
-def _scores(y: np.ndarray, pred: np.ndarray) -> dict[str, float]:
-    from sklearn.metrics import precision_recall_fscore_support
-
-    p, r, f, _ = precision_recall_fscore_support(y, pred, labels=[1, 0], zero_division=0)
-    return {"precision_c1": p[0], "precision_c2": p[1], "recall_c1": r[0], "recall_c2": r[1], "f1_c1": f[0], "f1_c2": f[1]}
-
-
-def classifier_table(cfg: Ch05Config | str | None = None, tests: Sequence[int] | None = None,
-                     progress: bool = False) -> pd.DataFrame:
-    """Tables 3-4 ours: one row per (evaluation test, split, classifier, set) with precision/recall/F1 per class,
-    the CNN's seconds per epoch and the ms per image (HOG included for the linear models).
-
-    ``split`` is ``"paper"`` (random over augmented images, siblings leak) or ``"grouped"`` (by source image).
-    ``cfg`` sets the sizes (``clf_*``, ``c_grid``, ``cnns``, ``grouped_models``): a :class:`Ch05Config`, or a
-    budget name (notebook 05 passes one).
-    """
-    import torch
-
-    from navlab.vision import cnn as V
-    from navlab.vision import hog as H
-    from navlab.vision.synthetic import grouped_split, make_dataset, paper_split
-
-    torch.set_num_threads(1)
-    cfg = as_config(cfg)
-    tests = list(range(cfg.clf_tests)) if tests is None else list(tests)
-    data = make_dataset(cfg.clf_scale, seed=0, difficulty=cfg.difficulty)
-    feats = H.hog_features(data.images)
-    c_grid = cfg.c_grid or H.C_GRID_PAPER
-    grouped = cfg.grouped_models
-    models = list(cfg.cnns) + list(H.LINEAR_MODELS)
-    rows = []
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(tests) * (len(models) + len(grouped or models)), desc="classifiers", leave=False)
-    for test in tests:
-        rng = np.random.default_rng(1000 + test)
-        splits = {"paper": paper_split(len(data), rng), "grouped": grouped_split(data.groups, rng)}
-        for split, (tr, va, te) in splits.items():
-            for name in models:
-                if split == "grouped" and grouped is not None and name not in grouped:
-                    continue
-                row = {"test": test, "split": split, "classifier": name, "n_train": len(tr), "n_test": len(te)}
-                if name in H.LINEAR_MODELS:
-                    t0 = time.perf_counter()
-                    model, c = H.fit_linear(name, feats[np.r_[tr, va]], data.labels[np.r_[tr, va]], c_grid, seed=test)
-                    row.update(C=c, fit_s=time.perf_counter() - t0, train_s_per_epoch=np.nan)
-                    pred_tr, pred_te = model.predict(feats[tr]), model.predict(feats[te])
-                    ms = H.time_per_image(model, data.images[te])
-                else:
-                    spec = V.TABLE2[name]
-                    x = V.prepare(data.images, spec.channels)
-                    model, hist = V.train_cnn(spec, x[tr], data.labels[tr], x[va], data.labels[va], seed=test,
-                                              max_epochs=cfg.clf_epochs, patience=cfg.clf_patience)
-                    row.update(C=np.nan, epochs=len(hist), train_s_per_epoch=float(np.mean([h["seconds"] for h in hist])))
-                    pred_tr, pred_te = V.predict(model, x[tr]), V.predict(model, x[te])
-                    ms = V.time_per_image(model, data.images[te], spec.channels)
-                rows.append({**row, "set": "train", **_scores(data.labels[tr], pred_tr), "ms_per_image": np.nan})
-                rows.append({**row, "set": "test", **_scores(data.labels[te], pred_te), "ms_per_image": ms})
-                if bar is not None:
-                    bar.update(1)
-    if bar is not None:
-        bar.close()
-    return pd.DataFrame(rows)
-
-
-SCORE_COLS = ["precision_c1", "precision_c2", "recall_c1", "recall_c2", "f1_c1", "f1_c2"]
-
-
-def table4_ours(clf: pd.DataFrame, split: str = "paper", which: str = "test") -> pd.DataFrame:
-    """Mean over evaluation tests, Table 3/4 layout (``which`` = "train" or "test")."""
-    d = clf[(clf.split == split) & (clf.set == which)]
-    extra = "ms_per_image" if which == "test" else "train_s_per_epoch"
-    order = [m for m in ["CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8", "L2R-LR", "L-SVM"]
-             if m in set(d.classifier)]
-    return d.groupby("classifier")[SCORE_COLS + [extra]].mean().loc[order].reset_index()
-
-
-def tradeoff_distance(tab: pd.DataFrame) -> pd.Series:
-    """Fig. 8's criterion: distance to (time 0, F1 1) after min-max normalising time and mean F1."""
-    t = tab["ms_per_image"].to_numpy(float)
-    f = tab[["f1_c1", "f1_c2"]].mean(axis=1).to_numpy(float)
-    tn = (t - t.min()) / max(t.max() - t.min(), 1e-12)
-    fn = (f - f.min()) / max(f.max() - f.min(), 1e-12)
-    return pd.Series(np.hypot(tn, 1 - fn), index=tab["classifier"].to_numpy())
 
 
 # ------------------------------------------------------------------------------------------ Fig. 10 conventions
