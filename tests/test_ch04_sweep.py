@@ -142,32 +142,44 @@ def test_bad_backend_and_duplicate_ids(tmp_path):
         run_sweep([_run("C_1_1"), _run("C_1_1")], ch04.sweep_run_one, tmp_path)
 
 
-def test_cli_sweep(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def c12_cli_result(tmp_path_factory) -> dict:
+    """`navlab sweep ch04` for one smoke run (CA2, C_1_2, seed 0), once for this module: the CLI test checks it,
+    and the same-seed and Ray tests compare their own runs of it with it (one training fewer each)."""
+    out = tmp_path_factory.mktemp("cli_sweep")
     rc = main(["sweep", "ch04", "--budget", "smoke", "--seeds", "0", "--set", "scenarios=CA2", "--set", "agents=C_1_2",
-               "--set", "replicates=", "--set", "tuned=0", "--out", str(tmp_path), "--no-progress"])
-    assert rc == 0 and len(list(tmp_path.glob("*.json"))) == 1
+               "--set", "replicates=", "--set", "tuned=0", "--out", str(out), "--no-progress"])
+    files = list(out.glob("*.json"))
+    return {"rc": rc, "files": files, "data": json.loads(files[0].read_text()) if len(files) == 1 else None}
+
+
+def test_cli_sweep(tmp_path, capsys, c12_cli_result):
+    assert c12_cli_result["rc"] == 0 and len(c12_cli_result["files"]) == 1
+    assert c12_cli_result["data"]["run_id"] == _run("C_1_2").run_id
     assert main(["sweep", "ch04", "--budget", "huge", "--out", str(tmp_path)]) == 2
     assert "unknown budget" in capsys.readouterr().err
     assert main(["sweep", "ch04", "--set", "colour=red", "--out", str(tmp_path)]) == 2
     assert "colour" in capsys.readouterr().err
 
 
-def test_ray_backend_on_a_local_instance(tmp_path):
+def test_ray_backend_on_a_local_instance(tmp_path, c12_cli_result):
+    """The same run on a local Ray instance (another process) gives the CLI's episodes."""
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=1, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
     try:
         paths = run_sweep([_run("C_1_2")], ch04.sweep_run_one, tmp_path, backend="ray", progress=False)
         data = json.loads(paths[0].read_text())
         assert data["params"]["agent"] == "C_1_2" and len(data["result"]["episodes"]["outcome"]) == 3
+        assert data["result"]["episodes"] == c12_cli_result["data"]["result"]["episodes"]
     finally:
         ray.shutdown()
 
 
-def test_same_seed_same_result(tmp_path):
-    run = _run("C_3_3", "CA1", 3)
-    a = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "a", progress=False)[0].read_text())
-    b = json.loads(run_sweep([run], ch04.sweep_run_one, tmp_path / "b", progress=False)[0].read_text())
-    assert a["result"]["episodes"] == b["result"]["episodes"]
+def test_same_seed_same_result(tmp_path, c12_cli_result):
+    """One seed, one result: the run again (the joblib backend, in this process) gives the CLI run's episodes."""
+    a = json.loads(run_sweep([_run("C_1_2")], ch04.sweep_run_one, tmp_path / "a", progress=False)[0].read_text())
+    assert a["result"]["episodes"] == c12_cli_result["data"]["result"]["episodes"]
+    assert len(a["result"]["episodes"]["outcome"]) == 3
 
 
 def test_training_records_a_validation_curve():
