@@ -123,7 +123,9 @@ def test_refused_release_leaves_nothing_and_a_full_folder_is_refused(a1_build, t
 def test_released_tree_installs_and_runs_in_a_fresh_venv(released, tmp_path):
     """A fresh venv gets the released tree installed editable, as `make lab` does; the kit's pinned
     dependencies come from this environment (a .pth file) so that the test downloads and builds nothing.
-    The released package, its data and its command line must then work from outside the repository."""
+    The released package, its data and its command line must then work from outside the repository. (An editable
+    install writes into the tree it installs, so it installs a copy of the session's shared release.)"""
+    released = Path(shutil.copytree(released, tmp_path / "navlab-student", symlinks=True))
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"
