@@ -33,7 +33,8 @@ def test_claims_follow_the_noise_rule():
             for seed, n in enumerate(lens):
                 rows.append({"map": "environment_1", "algorithm": algo, "seed": seed, "path_length": n,
                              "reached_goal": True, "bfs_length": 42, "cliff_side_cells": float("nan"),
-                             "episodes_to_convergence": 100.0, "episodes": 1500, "train_time_s": 1.0})
+                             "episodes_to_convergence": 100.0, "episodes": 1500, "train_time_s": 1.0,
+                             "train_steps": 30_000})
         return pd.DataFrame(rows)
 
     def holds(q_len, s_len):
@@ -44,6 +45,13 @@ def test_claims_follow_the_noise_rule():
     assert holds([42, 50, 58], [48, 52, 60]) == "undetermined"  # inside the spread
     assert holds([60, 62, 64], [42, 42, 43]) == "no"
     assert holds([42], [62]) == "undetermined"  # one seed decides nothing
+
+    # exploration time is judged on training steps (exact, any machine), not on compute seconds
+    frame = summary([42, 42, 43], [42, 42, 43])
+    frame.loc[frame.algorithm == "sarsa", "train_steps"] = [60_000, 61_000, 62_000]
+    frame.loc[frame.algorithm == "sarsa", "train_time_s"] = 0.5  # SARSA "faster" on the clock: ignored
+    row = ch01.claims(frame).set_index("claim").loc["Environment 1: Q-learning needs less exploration time than SARSA"]
+    assert row["holds"] == "yes" and "training steps" in row["ours"]
 
 
 def test_cliff_side_cells_counts_cells_beside_the_cliff():

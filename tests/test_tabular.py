@@ -75,3 +75,55 @@ def test_greedy_path_stops_at_step_limit_on_loops():
     q = np.zeros((env.n_states, 4))  # always "up": bumps the border forever
     path = greedy_path(q, env, max_steps=5)
     assert len(path) == 6 and path[-1] == env.start
+
+
+# ------------------------------------------------------------------ the compiled episode (agents/_tabular_fast.py)
+def _reference(rule):
+    """The same rule behind another function object: train() then runs its step-by-step reference loop."""
+    return lambda *args: rule(*args)
+
+
+@pytest.mark.parametrize("map_name", ["cliff_world", "environment_1", "environment_2"])
+@pytest.mark.parametrize("rule,next_action", [("q_learning_update", False), ("sarsa_update", True)])
+def test_compiled_episode_is_the_step_by_step_loop_bit_for_bit(map_name, rule, next_action):
+    """Q-table, returns, steps, greedy lengths and the env left behind: equal to the last bit, on every shipped map,
+    for both rules, with ε decaying, over seeds and hundreds of episodes (random tie-breaks and cliff falls
+    included). A rule the kit does not know (here the same maths behind another function) takes the reference
+    loop, which is what the comparison runs."""
+    from navlab.agents import tabular as T
+
+    setup = SETUPS[map_name]
+    update = getattr(T, rule)
+    hyper = {**setup.hyperparameters(), "epsilon_decay": 0.995, "epsilon_min": 0.02}
+    for seed in (0, 3):
+        env_fast, env_ref = setup.env(), setup.env()
+        assert T._fast_rule(env_fast, update, next_action) is not None
+        assert T._fast_rule(env_ref, _reference(update), next_action) is None
+        fast = T.train(env_fast, update, 250, seed=seed, uses_next_action=next_action, **hyper)
+        ref = T.train(env_ref, _reference(update), 250, seed=seed, uses_next_action=next_action, **hyper)
+        assert np.array_equal(fast.q, ref.q)
+        cols = ["episode", "return", "steps", "epsilon", "greedy_length"]
+        assert fast.history[cols].equals(ref.history[cols])
+        assert env_fast.path == env_ref.path and env_fast.agent_cell == env_ref.agent_cell
+        assert env_fast._steps == env_ref._steps
+
+
+def test_compiled_episode_is_not_used_for_other_rules_or_wrapped_envs():
+    from gymnasium.wrappers import TimeLimit
+
+    from navlab.agents import tabular as T
+
+    env = GridWorld.from_text(OPEN)
+    assert T._fast_rule(env, T.expected_sarsa_update, False) is None  # Expected SARSA: the reference loop
+    assert T._fast_rule(env, T.sarsa_update, False) is None  # SARSA's rule without its next action: as given
+    assert T._fast_rule(TimeLimit(env, 10), T.q_learning_update, False) is None
+
+
+def test_transition_arrays_are_move_for_every_state_and_action():
+    env = SETUPS["cliff_world"].env()
+    nxt, rew, term, shown = env.transition_arrays()
+    for s in range(env.n_states):
+        for a in range(4):
+            to, r, t, event = env.move(env.cell_of(s), a)
+            assert (nxt[s, a], rew[s, a], term[s, a]) == (env.state_of(to), r, t)
+            assert (shown[s, a] != nxt[s, a]) == (event == "cliff")

@@ -254,9 +254,17 @@ def train(env, update: UpdateRule, episodes: int = 500, alpha: float = 0.5, gamm
     rng = np.random.default_rng(seed)
     q = np.zeros((env.observation_space.n, env.action_space.n))  # Q(s, a) = 0 (Algorithms 1 and 2)
     rows = []
+    fast = _fast_rule(env, update, uses_next_action)
     for episode in tqdm(range(config.episodes), desc=name, disable=not progress, leave=False):
         t0 = time.perf_counter()
         s, _ = env.reset(seed=int(rng.integers(2**31)) if episode == 0 else None)
+        if fast is not None:  # the same episode, compiled (navlab.agents._tabular_fast: bit-identical)
+            total, steps = fast(q, s, alpha, gamma, epsilon, rng, last=episode == config.episodes - 1)
+            rows.append(_episode_row(episode, total, steps, t0, epsilon, q, env, track_greedy))
+            if callback is not None:
+                callback(episode, q)
+            epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
+            continue
         a = _epsilon_greedy(q[s], epsilon, rng)
         total, steps, done = 0.0, 0, False
         while not done:
@@ -273,15 +281,47 @@ def train(env, update: UpdateRule, episodes: int = 500, alpha: float = 0.5, gamm
                 a_next = _epsilon_greedy(q[s_next], epsilon, rng)  # behaviour: ε-greedy
             s, a = s_next, a_next
             done = terminated or truncated
-        row = {"episode": episode + 1, "return": total, "steps": steps,
-               "wall_time": time.perf_counter() - t0, "epsilon": epsilon}
-        if track_greedy:
-            row["greedy_length"] = greedy_length(q, env)
-        rows.append(row)
+        rows.append(_episode_row(episode, total, steps, t0, epsilon, q, env, track_greedy))
         if callback is not None:
             callback(episode, q)
         epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
     return TabularResult(name, q, pd.DataFrame(rows), config, seed)
+
+
+def _episode_row(episode: int, total: float, steps: int, t0: float, epsilon: float, q: np.ndarray, env,
+                 track_greedy: bool) -> dict[str, Any]:
+    row = {"episode": episode + 1, "return": total, "steps": steps,
+           "wall_time": time.perf_counter() - t0, "epsilon": epsilon}
+    if track_greedy:
+        row["greedy_length"] = greedy_length(q, env)
+    return row
+
+
+def _fast_rule(env, update: UpdateRule, uses_next_action: bool):
+    """The compiled episode for the kit's own Q-learning (Eq. 6) or SARSA (Eq. 8) on a plain
+    :class:`~navlab.envs.GridWorld` (not wrapped), as ``episode(q, s, alpha, gamma, epsilon, rng, last=...)
+    -> (return, steps)``; ``None`` for anything else (a student's rule, Expected SARSA, another env), which
+    :func:`train` runs step by step. With ``last`` the env is left as the step-by-step loop leaves it."""
+    from navlab.envs import GridWorld
+
+    rule = {(q_learning_update, False): 0, (sarsa_update, True): 1}.get((update, bool(uses_next_action)))
+    if rule is None or type(env) is not GridWorld:
+        return None
+    from navlab.agents import _tabular_fast as F
+
+    nxt, rew, term, shown = env.transition_arrays()
+    start, max_steps, path = env.state_of(env.start), int(env.max_steps), F.path_buffer(env.max_steps)
+
+    def run(q, s, alpha, gamma, epsilon, rng, *, last: bool):
+        if s != start:
+            raise RuntimeError(f"the grid world reset to state {s}, not its start {start}")
+        total, steps, n = F.episode(q, start, nxt, rew, term, shown, max_steps, rule, float(alpha), float(gamma),
+                                    float(epsilon), rng, path)
+        if last:
+            env.restore_episode([env.cell_of(x) for x in path[:n]], steps)
+        return float(total), int(steps)
+
+    return run
 
 
 def q_learning(env, episodes: int = 500, alpha: float = 0.5, gamma: float = 0.95, epsilon: float = 0.1,

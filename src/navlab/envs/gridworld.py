@@ -250,6 +250,33 @@ class GridWorld(gym.Env):
             return self.start, self.rewards.cliff, False, "cliff"
         return (r, c), self.rewards.step, False, "move"
 
+    def transition_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`move` for every (state, action) at once, for compiled training loops.
+
+        Returns ``(next_state, reward, terminated, shown)``, each of shape ``(n_states, 4)``: the next
+        observation index, the reward (float64, the same values :meth:`step` returns), whether the move ends
+        the episode, and the cell the path shows on the way (the cliff cell before the jump back to start, else
+        ``next_state``). Rows of terminal cells are filled as from any cell; an episode never leaves them.
+        """
+        n = self.n_states
+        nxt, rew = np.zeros((n, 4), np.int64), np.zeros((n, 4), np.float64)
+        term, shown = np.zeros((n, 4), bool), np.zeros((n, 4), np.int64)
+        for s in range(n):
+            cell = self.cell_of(s)
+            for a in range(4):
+                to, r, t, event = self.move(cell, a)
+                nxt[s, a], rew[s, a], term[s, a] = self.state_of(to), float(r), t
+                dr, dc = MOVES[a]
+                shown[s, a] = self.state_of((cell[0] + dr, cell[1] + dc)) if event == "cliff" else nxt[s, a]
+        return nxt, rew, term, shown
+
+    def restore_episode(self, path: list[Cell], steps: int) -> None:
+        """Leave the env as :meth:`step` would have after an episode of ``steps`` steps that showed ``path`` (its
+        cells from the start, a cliff cell included before the jump back): the agent at the last cell."""
+        self.path = list(path)
+        self._agent = self.path[-1]
+        self._steps = int(steps)
+
     # --- Gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -156,6 +156,7 @@ def summarise(env: GridWorld, result: TabularResult) -> dict:
         "episodes_to_convergence": result.episodes_to_convergence(),
         "episodes": len(result.history),
         "train_time_s": result.wall_time,
+        "train_steps": int(result.history["steps"].sum()),
         "final_return": float(result.history["return"].tail(max(1, len(result.history) // 10)).mean()),
     }
 
@@ -241,12 +242,16 @@ def claims(summary: pd.DataFrame) -> pd.DataFrame:
             C.greater(q_conv, s_conv, names=names, higher_is_better=False)))
         paper_t = (f"exploration time Q-learning {paper['q_learning']['exploration_time_min']:g} min, "
                    f"SARSA {paper['sarsa']['exploration_time_min']:g} min" if paper else "not reported")
+        # exploration time is judged on the environment steps of training: the time a simulated robot spends
+        # exploring is its steps, and a step count is exact and the same on any machine; compute seconds are
+        # shown beside it (they measure the implementation: the compiled episode made them ~50x smaller)
         rows.append(C.claim(
             f"{label}: Q-learning needs less exploration time than SARSA",
             paper_t,
-            f"compute time: Q-learning {C.fmt_spread(ql['train_time_s'])} s, SARSA {C.fmt_spread(sa['train_time_s'])} s "
-            "(ours is compute seconds; only the direction is comparable)",
-            C.greater(ql["train_time_s"], sa["train_time_s"], names=names, higher_is_better=False)))
+            f"training steps: Q-learning {C.fmt_spread(ql['train_steps'], '{:.0f}')}, SARSA "
+            f"{C.fmt_spread(sa['train_steps'], '{:.0f}')} (compute: {C.fmt_spread(ql['train_time_s'], '{:.3f}')} s vs "
+            f"{C.fmt_spread(sa['train_time_s'], '{:.3f}')} s; only the direction is comparable with the paper's minutes)",
+            C.greater(ql["train_steps"], sa["train_steps"], names=names, higher_is_better=False)))
     return C.claims_table(rows)
 
 
