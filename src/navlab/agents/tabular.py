@@ -260,41 +260,32 @@ def train(env, update: UpdateRule, episodes: int = 500, alpha: float = 0.5, gamm
         s, _ = env.reset(seed=int(rng.integers(2**31)) if episode == 0 else None)
         if fast is not None:  # the same episode, compiled (navlab.agents._tabular_fast: bit-identical)
             total, steps = fast(q, s, alpha, gamma, epsilon, rng, last=episode == config.episodes - 1)
-            rows.append(_episode_row(episode, total, steps, t0, epsilon, q, env, track_greedy))
-            if callback is not None:
-                callback(episode, q)
-            epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
-            continue
-        a = _epsilon_greedy(q[s], epsilon, rng)
-        total, steps, done = 0.0, 0, False
-        while not done:
-            s_next, r, terminated, truncated, _ = env.step(a)
-            total += r
-            steps += 1
-            a_next = _epsilon_greedy(q[s_next], epsilon, rng) if uses_next_action else None
-            value = update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
-            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
-                raise TypeError(f"{getattr(update, '__name__', 'update')} must return the new Q(s, a) "
-                                f"as a finite number, got {value!r}")
-            q[s, a] = value
-            if not uses_next_action:
-                a_next = _epsilon_greedy(q[s_next], epsilon, rng)  # behaviour: ε-greedy
-            s, a = s_next, a_next
-            done = terminated or truncated
-        rows.append(_episode_row(episode, total, steps, t0, epsilon, q, env, track_greedy))
+        else:
+            a = _epsilon_greedy(q[s], epsilon, rng)
+            total, steps, done = 0.0, 0, False
+            while not done:
+                s_next, r, terminated, truncated, _ = env.step(a)
+                total += r
+                steps += 1
+                a_next = _epsilon_greedy(q[s_next], epsilon, rng) if uses_next_action else None
+                value = update(q, s, a, r, s_next, a_next, terminated, alpha, gamma, epsilon)
+                if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+                    raise TypeError(f"{getattr(update, '__name__', 'update')} must return the new Q(s, a) "
+                                    f"as a finite number, got {value!r}")
+                q[s, a] = value
+                if not uses_next_action:
+                    a_next = _epsilon_greedy(q[s_next], epsilon, rng)  # behaviour: ε-greedy
+                s, a = s_next, a_next
+                done = terminated or truncated
+        row = {"episode": episode + 1, "return": total, "steps": steps,
+               "wall_time": time.perf_counter() - t0, "epsilon": epsilon}
+        if track_greedy:
+            row["greedy_length"] = greedy_length(q, env)
+        rows.append(row)
         if callback is not None:
             callback(episode, q)
         epsilon = max(config.epsilon_min, epsilon * config.epsilon_decay)
     return TabularResult(name, q, pd.DataFrame(rows), config, seed)
-
-
-def _episode_row(episode: int, total: float, steps: int, t0: float, epsilon: float, q: np.ndarray, env,
-                 track_greedy: bool) -> dict[str, Any]:
-    row = {"episode": episode + 1, "return": total, "steps": steps,
-           "wall_time": time.perf_counter() - t0, "epsilon": epsilon}
-    if track_greedy:
-        row["greedy_length"] = greedy_length(q, env)
-    return row
 
 
 def _fast_rule(env, update: UpdateRule, uses_next_action: bool):
