@@ -13,7 +13,10 @@ compares every episode with the shipped evaluation cache (written on the CPU tha
 * ``openblas-prescott``: ``OPENBLAS_CORETYPE=Prescott`` (NumPy/SciPy's BLAS on its oldest x86 kernels);
 * ``mkl-cbwr``: ``MKL_CBWR=COMPATIBLE``: PyTorch's MKL sgemm on its CPU-independent code path. This is the
   path that moves the numbers: a policy's matrix products round differently on another CPU's MKL kernels,
-  and the difference grows over an episode (the dynamics near an obstacle amplify it).
+  and the difference grows over an episode (the dynamics near an obstacle amplify it);
+* ``qp-reference``: the thrust allocator's NumPy reference loop instead of its compiled copy
+  (``QPAllocator(compiled=False)``; the shipped caches were written with the reference, before the env
+  compiled it). Not an environment variable: the child sets the constructor's default.
 
 Prints, per path: outcome flips, and the largest absolute and relative difference of every continuous column
 (vs the cache and vs ``base``). A figure script, not a test: ``tests/test_ch04_pretrained.py`` states the
@@ -38,12 +41,17 @@ PATHS = {
     "npy-baseline": {"NPY_DISABLE_CPU_FEATURES": "X86_V3,X86_V4,AVX512_ICL,AVX512_SPR"},
     "openblas-prescott": {"OPENBLAS_CORETYPE": "Prescott"},
     "mkl-cbwr": {"MKL_CBWR": "COMPATIBLE"},
+    "qp-reference": {},
 }
 NUM = ["steps", "mean_velocity", "min_distance", "min_ttc", "pet", "return"]
 
 
 def _child(args: argparse.Namespace) -> None:
+    from navlab.envs.usv import allocation
     from navlab.experiments import ch04
+
+    if args.path == "qp-reference":  # every QPAllocator the env builds runs the NumPy reference
+        allocation.QPAllocator.__init__.__kwdefaults__["compiled"] = False
 
     agents = args.agents.split(",") if args.agents else None
     kw = dict(progress=False, agents=agents)
@@ -71,6 +79,7 @@ def main() -> None:
     ap.add_argument("--agents", default="", help="comma-separated grid agents (default: all shipped)")
     ap.add_argument("--paths", default=",".join(PATHS), help="comma-separated float paths (default: all)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--path", default="base", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         _child(args)
@@ -79,7 +88,7 @@ def main() -> None:
     for name in ["base"] + [p for p in args.paths.split(",") if p != "base"]:
         env = PATHS[name]
         cmd = [sys.executable, __file__, "--child", "--budget", args.budget, "--scenario", args.scenario,
-               "--seed", str(args.seed), "--agents", args.agents]
+               "--seed", str(args.seed), "--agents", args.agents, "--path", name]
         res = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True, check=True)
         runs[name] = json.loads(res.stdout.strip().splitlines()[-1])
     cached = runs["base"]["cached"]
@@ -91,7 +100,7 @@ def main() -> None:
             d = _diff(r["fresh"], cached if ref == "cache" else runs["base"]["fresh"])
             cols = "  ".join(f"{c} {d[c][0]:.3g}/{d[c][1]:.2g}" for c in NUM)
             print(f"{name:18s} outcome flips {d['flips']}/{d['n']}  {cols}")
-            if ref == "cache" and name in ("base", "mkl-cbwr"):
+            if ref == "cache" and name in ("base", "mkl-cbwr", "qp-reference"):
                 print("\n".join(_per_agent(r["fresh"], cached)))
 
 

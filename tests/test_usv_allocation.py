@@ -212,3 +212,72 @@ def test_env_action_is_the_allocated_wrench():
             assert not (term or trunc)
         np.testing.assert_allclose(env.last_thrust, np.array(a) * TAU_MAX, atol=1.0)
         np.testing.assert_allclose(P.layout.b_matrix(info["azimuth"]) @ info["thrust"], env.last_thrust)
+
+
+# ------------------------------------------------------------------------- the compiled copy (envs/usv/_allocation_fast.py)
+#: how far the compiled allocator may be from the NumPy reference in one call. Measured on 3 x 1000 random
+#: commands (two in the action box, one at 1.5x it, random previous states; 2-core AMD EPYC, 22 Dec 2026): at most
+#: 1.4e-8 N and 3.0e-10 rad, the same number of linearisation steps on every call, 449 of them bit-equal. The bound
+#: is 70x / 30x that; a solver that stops one linearisation early misses it by orders of magnitude (below).
+COMPILED_ATOL_U, COMPILED_ATOL_DELTA = 1e-6, 1e-8
+
+
+def _compiled_vs_reference(fast: QPAllocator, n: int = 500):
+    ref = QPAllocator(P, compiled=False)
+    du, dd, ds, steps_differ = [], [], [], 0
+    for seed, scale in ((10, 1.0), (11, 1.5)):
+        for delta0, u0, tau in _cases(n=n, seed=seed, scale=scale):
+            u_f, d_f, s_f, _ = _solve(fast, delta0, u0, tau)
+            u_r, d_r, s_r, _ = _solve(ref, delta0, u0, tau)
+            _check_bounds(u_f, d_f, delta0)
+            ds.append(np.abs(s_f - s_r).max())
+            du.append(np.abs(u_f - u_r).max())
+            dd.append(np.abs(d_f - d_r).max())
+            steps_differ += fast.last_iterations != ref.last_iterations or fast.last_success != ref.last_success
+    return np.array(du), np.array(dd), np.array(ds), steps_differ
+
+
+def test_compiled_allocator_is_the_reference_to_rounding():
+    """The env's allocator (compiled, the default) against the NumPy loop it copies, on 2 x 500 commands."""
+    fast = QPAllocator(P)
+    assert fast.compiled
+    du, dd, ds, steps_differ = _compiled_vs_reference(fast)
+    assert du.max() <= COMPILED_ATOL_U and dd.max() <= COMPILED_ATOL_DELTA, (du.max(), dd.max())
+    assert ds.max() <= 1e-5  # the slack s = tau - B(delta) u left to the hull
+    assert steps_differ <= 5  # a stopping test on the edge may flip on another CPU; none did here
+    assert fast.fallbacks == 0
+
+
+def test_compiled_comparison_rejects_a_solver_that_stops_early():
+    """A plausible wrong copy: one linearisation step per call (max_iter=1) instead of iterating to the tolerance."""
+    du, dd, ds, _ = _compiled_vs_reference(QPAllocator(P, max_iter=1), n=100)
+    assert (du > COMPILED_ATOL_U).mean() > 0.2 and du.max() > 1000 * COMPILED_ATOL_U, (du > COMPILED_ATOL_U).mean()
+    assert ds.max() > 1.0  # a wrench error the hull feels
+
+
+def test_compiled_call_that_does_not_converge_is_rerun_by_the_reference(monkeypatch):
+    from navlab.envs.usv import _allocation_fast
+
+    real = _allocation_fast.qp_allocate
+    monkeypatch.setattr(_allocation_fast, "qp_allocate", lambda *a: (*real(*a)[:5], False))
+    fast, ref = QPAllocator(P), QPAllocator(P, compiled=False)
+    delta0, u0, tau = _cases(n=1, seed=12)[0]
+    u_f, d_f, _, j_f = _solve(fast, delta0, u0, tau)
+    u_r, d_r, _, j_r = _solve(ref, delta0, u0, tau)
+    assert fast.fallbacks == 1 and np.array_equal(u_f, u_r) and np.array_equal(d_f, d_r)
+
+
+def test_env_episode_with_the_compiled_allocator_follows_the_reference():
+    """Along 300 env steps (wind on) the two float paths stay together: the pose to 1e-6 m and rad."""
+    poses = []
+    for compiled in (True, False):
+        env = USVEnv(USVParams(scenario="CA1", disturbance=True))
+        env.allocator.compiled = compiled
+        env.reset(seed=3)
+        rng = np.random.default_rng(3)
+        for _ in range(300):
+            _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 3))
+            if term or trunc:
+                break
+        poses.append(np.array([*env.hull.position, env.hull.angle]))
+    np.testing.assert_allclose(poses[0], poses[1], atol=1e-6)

@@ -39,6 +39,13 @@ with its default ``max_iter`` (= the number of variables) it stops early on some
 at a worse point (status 0). :func:`box_least_squares` is checked against
 lsq_linear (BVLS with ``max_iter=100``) in the tests, and ``inner="bvls"`` (also the fallback when
 w_u or Omega is 0 and the problem may be rank deficient) uses SciPy's.
+
+Compiled. The NumPy loop of :meth:`QPAllocator._solve` reads as the method; the env runs its compiled copy
+(:mod:`navlab.envs.usv._allocation_fast`, numba: the same iterate, backtracking, stopping rule and
+active-set moves, one call per allocation; ``compiled=True``, the default). A call costs ~15 µs instead of
+~1 ms, and a ch04 env step about a third of what it did (bench_ch04.py prints both). It is a float path of
+its own, as another CPU is: tests/test_usv_allocation.py holds it to the reference within 1e-6 N and 1e-8 rad
+per call, and docs/ch04.md gives its spread against the shipped evaluation cache (smaller than MKL's).
 """
 
 from __future__ import annotations
@@ -289,13 +296,16 @@ class QPAllocator(_Allocator):
         inner: the bounded least-squares solver: ``"active_set"`` (:func:`box_least_squares`, fast)
             or ``"bvls"`` (``scipy.optimize.lsq_linear``; used anyway when w_u or Omega is 0, where
             the problem may be rank deficient).
+        compiled: with ``inner="active_set"``, run each call through the compiled copy of this loop
+            (:func:`navlab.envs.usv._allocation_fast.qp_solve`, numba: the same steps, about 30x faster)
+            instead of the NumPy reference below; ``False`` keeps the reference (tests, benchmarks).
 
     >>> alloc = QPAllocator()
     >>> u, delta, s = alloc.allocate(np.array([300.0, 0.0, 0.0]))
     """
 
     def __init__(self, params: AllocationParams | None = None, *, max_iter: int = 30, tol: float = 1e-4,
-                 atol: float = 1e-3, inner: str = "active_set") -> None:
+                 atol: float = 1e-3, inner: str = "active_set", compiled: bool = True) -> None:
         check.integer("QPAllocator", "max_iter", max_iter, low=1)
         check.number("QPAllocator", "tol", tol, low=0.0)
         check.number("QPAllocator", "atol", atol, low=0.0)
@@ -304,6 +314,8 @@ class QPAllocator(_Allocator):
         super().__init__(params)
         p = self.params
         self.inner = inner if (p.w_u > 0 and p.omega > 0) else "bvls"
+        self.compiled = bool(compiled)
+        self.fallbacks = 0  # compiled calls rerun by the reference (an inner solve that did not converge)
         self._sq, self._sw, self._so = np.sqrt(p.q), np.sqrt(p.w_u), np.sqrt(p.omega)
         self._A = np.zeros((9, 6))  # rows: sqrt(Q) s (3), sqrt(w_u) u (3), sqrt(Omega)(delta - delta0) (3)
         self._A[3:6, 0:3] = self._sw * np.eye(3)
@@ -331,7 +343,26 @@ class QPAllocator(_Allocator):
         p = self.params
         return float(p.w_u * (u @ u) + p.q * (r @ r) + p.omega * (dd @ dd)), B, dB
 
+    def allocate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_Allocator.allocate`; with ``compiled``, the whole call in one compiled function."""
+        if not (self.compiled and self.inner == "active_set"):
+            return super().allocate(tau)
+        from navlab.envs.usv._allocation_fast import qp_allocate
+
+        tau = self._check_tau(tau)
+        p = self.params
+        u, delta, s, success, iterations, ok = qp_allocate(
+            tau, self.u, self.delta, self._alpha, self._x, self._y, p.q, p.w_u, p.omega, p.u_min, p.u_max,
+            p.delta_max, p.d_delta_max, self.max_iter, self.tol, self.atol, 50)
+        if not ok:  # an inner solve did not converge: the reference, from the same state, asks SciPy's BVLS
+            self.fallbacks += 1
+            return super().allocate(tau)
+        self.u, self.delta = u, delta
+        self.last_success, self.last_iterations = bool(success), int(iterations)
+        return u.copy(), delta.copy(), s
+
     def _solve(self, tau, z, lo, hi, delta0):
+        """The NumPy loop of the module docstring (the reference of the compiled copy)."""
         A, b = self._A, self._b
         cost, B, dB = self._model(z, tau, delta0)
         b[6:9] = self._so * delta0
