@@ -61,10 +61,15 @@ def reactive_policy(obs: np.ndarray, env: AeroForestEnv) -> int:
 
 
 def model_policy(model: Any) -> Policy:
-    """The greedy policy of an SB3 model. Sets torch to one thread (the kit's rule): on a shared
-    2-core machine a second inference thread made each small forward pass ~30× slower."""
+    """The greedy policy of an SB3 DQN: ``model.predict(obs, deterministic=True)``, bit for bit, without its
+    per-call bookkeeping (:func:`navlab.agents.sb3.inference.greedy_q_policy`; half of an evaluation's time
+    went there). Sets torch to one thread (the kit's rule): on a shared 2-core machine a second inference
+    thread made each small forward pass ~30× slower."""
+    from navlab.agents.sb3.inference import greedy_q_policy
+
     torch.set_num_threads(1)
-    return lambda obs, env: int(model.predict(obs, deterministic=True)[0])
+    act = greedy_q_policy(model)
+    return lambda obs, env: act(obs)
 
 
 @dataclass
