@@ -57,7 +57,7 @@ lab: setup
 	$(LAB_ENV) $(BIN)/jupyter lab $(LAB_FLAGS) notebooks/
 
 test: setup-test
-	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --durations=20 \
+	NAVLAB_BUDGET=smoke MPLBACKEND=Agg $(BIN)/python -m pytest -n $(WORKERS) --dist worksteal --durations=20 \
 		--nbmake --nbmake-timeout=$(CELL_TIMEOUT) --timeout=$(TEST_TIMEOUT) $(TEST_PATHS)
 
 # the course hub for real (deploy/jupyterhub/): JupyterHub, nbgitpuller and two students in chromium; it

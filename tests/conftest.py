@@ -1,6 +1,7 @@
 """Shared test set-up: one torch thread (CI has 2 cores and runs 2 pytest workers), Agg backend."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 # One OpenMP/BLAS thread in every process the tests start too (notebook kernels of nbmake and otter, the browser
@@ -49,21 +50,41 @@ def _built_or_fail(result: dict, what: str) -> dict:
     return result
 
 
-@pytest.fixture(scope="session")
-def course_build(tmp_path_factory):
-    """Every assignment built once with ``otter assign`` (:func:`navlab.course.build_assignments`, each build
-    leak-checked). Returns ``(folder, {name: build seconds})``; tests read it and write elsewhere."""
-    from pathlib import Path
+def _assignment_built_once(tmp_path_factory, name: str) -> tuple[Path, float]:
+    """``otter assign`` of one assignment, once per session, into the session's shared ``course_build/`` folder
+    (:func:`navlab.course.build_assignment` builds beside ``course_build/<name>`` and renames, so two workers
+    building two assignments never meet). One lock per assignment: a worker waits only for the build it needs."""
+    from session_once import once, session_dir
 
-    from session_once import once
+    shared = session_dir(tmp_path_factory) / "course_build"
 
-    def build(folder):
+    def build(_folder):
         from navlab import course
 
-        return {"folder": str(folder), "build_seconds": {b.name: b.seconds for b in course.build_assignments(folder, progress=False)}}
+        return {"folder": str(shared), "seconds": course.build_assignment(name, shared).seconds}
 
-    result = _built_or_fail(once(tmp_path_factory, "course_build", build), "building the assignments")
-    return Path(result["folder"]), result["build_seconds"]
+    result = _built_or_fail(once(tmp_path_factory, f"course_build_{name}", build), f"building {name}")
+    return Path(result["folder"]), float(result["seconds"])
+
+
+@pytest.fixture(scope="session")
+def course_assignment(tmp_path_factory):
+    """``name -> (folder, build seconds)``: the assignment ``name`` built once per session (otter assign, leak-
+    checked), in the folder that holds every assignment built so far. Tests read it and write elsewhere."""
+    return lambda name: _assignment_built_once(tmp_path_factory, name)
+
+
+@pytest.fixture(scope="session")
+def course_build(course_assignment):
+    """Every assignment built (each once per session, :func:`course_assignment`). Returns ``(folder, {name: build
+    seconds})``; tests read it and write elsewhere."""
+    from navlab import course
+
+    seconds = {}
+    folder = None
+    for name in course.list_assignments():
+        folder, seconds[name] = course_assignment(name)
+    return folder, seconds
 
 
 @pytest.fixture(scope="session")

@@ -85,16 +85,16 @@ def test_every_assignment_has_a_master():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ASSIGNMENTS)
-def test_assignment_builds_grades_and_hides_its_answers(name, tmp_path, course_build):
+def test_assignment_builds_grades_and_hides_its_answers(name, tmp_path, course_assignment):
     """CI steps 1-5 for one assignment, in order; the wall time of each is printed."""
     from nbclient import NotebookClient
 
     times = {}
-    # 1. build (otter assign; the build itself refuses a leaky student copy). The session builds every assignment
-    #    once (tests/conftest.py's course_build, which the release and the book read too); this reads its result.
-    folder, seconds = course_build
+    # 1. build (otter assign; the build itself refuses a leaky student copy). The session builds each assignment
+    #    once (tests/conftest.py's course_assignment, which the release and the book read too); this reads its result.
+    folder, seconds = course_assignment(name)
     built = course.locate_build(name, folder)
-    times["build"] = seconds[name]
+    times["build"] = seconds
     assert built.student.is_file() and built.solution.is_file() and built.autograder.is_file()
 
     # 2. the solution gets full marks from the autograder (otter run, offline)

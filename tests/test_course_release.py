@@ -27,9 +27,10 @@ A1_MASTER = REPO_ROOT / "course" / "assignments" / A1 / f"{A1}.ipynb"
 
 
 @pytest.fixture(scope="module")
-def a1_build(course_build) -> Path:
-    """The session's assignments, built once with ``otter assign`` (tests/conftest.py's course_build)."""
-    return course_build[0]
+def a1_build(course_assignment) -> Path:
+    """The session's build folder with A1 in it, built once with ``otter assign`` (tests/conftest.py's
+    course_assignment)."""
+    return course_assignment(A1)[0]
 
 
 @pytest.fixture(scope="module")
