@@ -1,5 +1,7 @@
 """ch05 vision: Table 2's CNNs, HOG features, the synthetic data set, augmentation and splits."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -104,3 +106,39 @@ def test_bad_inputs_are_named():
         make_image(2, rng)
     with pytest.raises(ValueError, match="model"):
         H.fit_linear("RBF-SVM", np.zeros((4, 2)), np.array([0, 1, 0, 1]))
+
+
+def _unit(w):
+    w = np.ravel(w)
+    return w / np.linalg.norm(w)
+
+
+def test_l_svm_on_liblinear_is_libsvms_model():
+    """Full's L-SVM (LIBLINEAR's hinge-loss dual solver) against the paper's LIBSVM ``SVC(kernel="linear")`` on the
+    same 351 images and C: the same separating direction (cosine > 0.999) and the same test predictions.
+    LinearSVC's default squared hinge (another loss, a plausible slip) and L2R-LR (another model) are told apart by
+    the direction at C = 0.01, where the margin is soft. Measured (22 Dec 2026): cosine 0.9998 / 1.0000 at C =
+    0.01 / 1, squared hinge 0.9625, L2R-LR 0.9109. At C = 1e-4 LIBLINEAR's penalty on the bias shows (cosine
+    0.889), but there both predict a single class (47.6 % accuracy), a C cross-validation never keeps."""
+    d = make_dataset(0.05, seed=0, difficulty="medium")
+    f = H.hog_features(d.images)
+    tr, _, te = grouped_split(d.groups, np.random.default_rng(0))
+    from sklearn.svm import LinearSVC
+
+    for c in (0.01, 1.0):
+        ref = H._estimator("L-SVM", c, "libsvm").fit(f[tr], d.labels[tr])
+        fast = H._estimator("L-SVM", c, "liblinear").fit(f[tr], d.labels[tr])
+        cos = float(_unit(ref.coef_) @ _unit(fast.coef_))
+        agree = float((ref.predict(f[te]) == fast.predict(f[te])).mean())
+        assert cos > 0.999 and agree > 0.97, (c, cos, agree)
+    squared = LinearSVC(C=0.01, intercept_scaling=10.0, max_iter=20_000).fit(f[tr], d.labels[tr])
+    lr = H._estimator("L2R-LR", 0.01).fit(f[tr], d.labels[tr])
+    ref = H._estimator("L-SVM", 0.01, "libsvm").fit(f[tr], d.labels[tr])
+    for other in (squared, lr):
+        assert float(_unit(ref.coef_) @ _unit(other.coef_)) < 0.99, type(other).__name__
+    with pytest.raises(ValueError, match="svm_solver"):
+        H._estimator("L-SVM", 1.0, "sgd")
+    with pytest.raises(ValueError, match="svm_solver"):
+        from navlab.experiments.ch05_config import CONFIG
+
+        replace(CONFIG.smoke, svm_solver="sgd")

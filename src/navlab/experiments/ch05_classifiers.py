@@ -81,7 +81,7 @@ def classifier_fit(cfg: Ch05Config | str | None, test: int, split: str, name: st
     if name in H.LINEAR_MODELS:
         t0 = time.perf_counter()
         model, c = H.fit_linear(name, feats[np.r_[tr, va]], data.labels[np.r_[tr, va]], cfg.c_grid or H.C_GRID_PAPER,
-                                seed=int(test))
+                                seed=int(test), svm_solver=cfg.svm_solver)
         row.update(C=c, fit_s=time.perf_counter() - t0, train_s_per_epoch=np.nan)
         pred_tr, pred_te = model.predict(feats[tr]), model.predict(feats[te])
         ms = H.time_per_image(model, data.images[te])

@@ -35,6 +35,9 @@ class Ch05Config:
         cnns: the CNNs of Table 2 trained.
         grouped_models: the classifiers also trained on the split grouped by source image (``None``: all).
         difficulty: synthetic image difficulty.
+        svm_solver: L-SVM's solver (:data:`navlab.vision.hog.SVM_SOLVERS`): the paper's ``"libsvm"``, or
+            ``"liblinear"`` (the same hinge-loss linear SVM by dual coordinate descent, bias regularised) at full,
+            where LIBSVM's cross-validation alone would take days (docs/ch05.md).
         agent_weights: which weights of each training run the chapter's tables use: ``"selected"`` (the
             checkpoint with the best score on the fixed validation starts) or ``"last"`` (the run's weights at
             ``train_steps``: the paper's choice, "the weights obtained at episode 1400", §5.3.1). Every budget uses
@@ -58,12 +61,15 @@ class Ch05Config:
     cnns: tuple[str, ...]
     grouped_models: tuple[str, ...] | None
     difficulty: str = "medium"
+    svm_solver: str = "libsvm"
     agent_weights: str = "selected"
     budget: str = field(default="custom", compare=False)
 
     def __post_init__(self) -> None:
         if self.agent_weights not in AGENT_WEIGHTS:
             raise ValueError(f"Ch05Config.agent_weights must be one of {AGENT_WEIGHTS}, got {self.agent_weights!r}")
+        if self.svm_solver not in ("libsvm", "liblinear"):  # navlab.vision.hog.SVM_SOLVERS (not imported here)
+            raise ValueError(f"Ch05Config.svm_solver must be 'libsvm' or 'liblinear', got {self.svm_solver!r}")
 
 
 #: the two weight choices of a training run (see :attr:`Ch05Config.agent_weights`)
@@ -83,7 +89,7 @@ CONFIG: PerBudget[Ch05Config] = PerBudget(
                     gains=tuple(np.round(np.geomspace(0.25, 8.0, 16), 3)), clf_scale=1.0, clf_tests=6,
                     clf_epochs=60, clf_patience=5, c_grid=None,
                     cnns=("CNN1", "CNN2", "CNN3", "CNN4", "CNN5", "CNN6", "CNN7", "CNN8"), grouped_models=None,
-                    budget="full"),
+                    svm_solver="liblinear", budget="full"),
 )
 
 
