@@ -104,3 +104,46 @@ def test_training_is_reproducible_for_a_seed():
     _, b = ch02.train_agent(SMOKE, 5)
     assert a["history"] == b["history"] and len(a["history"]) >= 1
     assert a["validation_mean_distance_m"] == b["validation_mean_distance_m"]
+
+
+# ---------------------------------------------------------------- the Q-ranking claim (#21: replaces "max Q rises")
+def _ranking(make_q, seeds=(0, 1, 2), starts=range(3)):
+    """q_reward_ranking on smoke's env for each seed, the Q function made by ``make_q(seed, env)``."""
+    env = ch02.make_env("smoke")
+    return pd.concat([ch02.q_reward_ranking(make_q(s, env), env, starts, seed=s, max_steps=30).assign(seed=s)
+                      for s in seeds], ignore_index=True)
+
+
+def _oracle(seed, env):
+    """A Q that knows the reward: the current image's cell rewards (plus a little noise against ties)."""
+    rng = np.random.default_rng(seed)
+    return lambda obs: env.cell_rewards().ravel() + 1e-3 * rng.random(25)
+
+
+def test_q_ranking_claim_says_yes_to_a_q_that_knows_the_reward_and_not_to_one_that_does_not():
+    from navlab.experiments.ch02_claims import q_ranks_the_reward
+
+    knows = _ranking(_oracle)
+    assert knows["rho"].mean() > 0.5 and abs(knows["rho_shuffled"].mean()) < 0.2  # ties in the rewards keep ρ < 1 (0.76)
+    assert q_ranks_the_reward(knows).holds == "yes"
+    # image-blind: a fixed random Q per seed, whatever the image (what "max Q rises" would still accept)
+    blind = _ranking(lambda s, env: (lambda obs, q=np.random.default_rng(100 + s).random(25): q))
+    assert q_ranks_the_reward(blind).holds != "yes"
+    assert q_ranks_the_reward(pd.DataFrame(columns=["seed", "rho", "rho_shuffled"])).holds == "undetermined"
+
+
+def test_q_ranking_rejects_an_untrained_network():
+    """The plausible learner without the skill: a DQN at its random initial weights, three seeds."""
+    from navlab.agents.sb3.inference import q_function
+    from navlab.experiments.ch02_claims import q_ranks_the_reward
+    from navlab.experiments.ch02_dqn import build_model
+
+    untrained = _ranking(lambda s, env: q_function(build_model(env, "smoke", seed=s)))
+    assert q_ranks_the_reward(untrained).holds != "yes", untrained.groupby("seed")[["rho", "rho_shuffled"]].mean()
+
+
+def test_run_reports_the_q_ranking(smoke_result):
+    c = smoke_result.claims
+    row = c[c["claim"].str.contains("ranks the 25 actions")].iloc[0]
+    assert row["holds"] in HOLDS and "Spearman" in row["ours"]
+    assert {"seed", "rho", "rho_shuffled"} <= set(smoke_result.tables["q_ranking"].columns)

@@ -285,8 +285,10 @@ OLD_CONFIG = {
 @pytest.mark.parametrize("budget", ["smoke", "quick", "full"])
 def test_config_values_are_those_of_the_per_field_config(budget):
     cfg = ch05.CONFIG(budget)
-    got = {k: v for k, v in dataclasses.asdict(cfg).items() if k not in ("budget", "agent_weights")}
+    got = {k: v for k, v in dataclasses.asdict(cfg).items() if k not in ("budget", "agent_weights", "svm_solver")}
     assert got == OLD_CONFIG[budget] and cfg.budget == budget
+    # added for #21: L-SVM on LIBLINEAR at full, where LIBSVM's cross-validation alone takes days (docs/ch05.md)
+    assert cfg.svm_solver == ("liblinear" if budget == "full" else "libsvm")
     # added for #21 (the paper's agent is the run's last weights); the selected policy until those are shipped
     assert cfg.agent_weights == "selected"
     with pytest.raises(ValueError, match="agent_weights"):

@@ -67,3 +67,12 @@ def test_refuses_what_it_cannot_copy():
     bad = SimpleNamespace(policy=SimpleNamespace(q_net=SimpleNamespace(observation_space=channels_last)))
     with pytest.raises(ValueError, match="channel-first"):
         greedy_q_policy(bad)
+
+
+def test_q_function_is_q_values(agent_and_frames):
+    from navlab.agents.sb3.inference import q_function
+
+    model, _, frames = agent_and_frames
+    q = q_function(model)
+    for obs in frames[:10]:
+        assert np.array_equal(q(obs), q_values(model, obs)[0].numpy())

@@ -53,8 +53,8 @@ from navlab.experiments.ch02_config import (CHAPTER, CONFIG, EVAL_START_OFFSET, 
                                             env_params_for, make_env, resolve_config)
 from navlab.experiments.ch02_dqn import (SmallDepthCNN, build_model, history_callback, replay_batch, sb3_loss_on_batch,
                                          td_loss)
-from navlab.experiments.ch02_flights import (Flight, Policy, evaluate, fly, fly_scene, model_policy, random_policy,
-                                             reactive_policy, reading_time_bound, scene_env, scene_offsets,
+from navlab.experiments.ch02_flights import (Flight, Policy, evaluate, fly, fly_scene, model_policy, q_reward_ranking,
+                                             random_policy, reactive_policy, reading_time_bound, scene_env, scene_offsets,
                                              scene_success, scene_world, straight_policy, tracking_trace,
                                              ultrasonic_summary, ultrasonic_table)
 from navlab.experiments.ch02_train import dqn_name, get_agents, quality_floor, train, train_agent, train_run_dir
@@ -97,6 +97,25 @@ def evaluation_frame(agents: dict[int, tuple[Any, Any]], cfg: Ch02Config, seeds:
         model = agents[seed][0]
         frames.append(evaluate(model_policy(model), env, starts, progress, f"DQN {seed}").assign(policy="dqn", seed=seed))
     return pd.concat(frames, ignore_index=True)
+
+
+#: states per seed for the Q-ranking claim: greedy flights from the first evaluation starts, at most 100 steps each
+RANKING_STARTS, RANKING_STEPS = 10, 100
+
+
+def ranking_frame(agents: dict[int, tuple[Any, Any]], cfg: Ch02Config, seeds: Sequence[int]) -> pd.DataFrame:
+    """Per seed, :func:`q_reward_ranking` of its DQN on greedy flights from the first ``RANKING_STARTS`` evaluation
+    starts (one row per state: ``seed, start, step, rho, rho_shuffled``)."""
+    from navlab.agents.sb3.inference import q_function
+
+    env = make_env(cfg)
+    starts = range(EVAL_START_OFFSET, EVAL_START_OFFSET + min(cfg.n_starts, RANKING_STARTS))
+    frames = []
+    for seed in seeds:
+        model = agents[seed][0]
+        frames.append(q_reward_ranking(q_function(model), env, starts, seed=seed,
+                                       max_steps=RANKING_STEPS).assign(seed=seed))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["seed", "rho", "rho_shuffled"])
 
 
 def scene_frame(agents: dict[int, tuple[Any, Any]], cfg: Ch02Config, seeds: Sequence[int]) -> pd.DataFrame:
@@ -169,9 +188,10 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     ev = evaluation_frame(agents, cfg, seeds, progress)
     summary = summary_frame(ev)
     scenes = scene_frame(agents, cfg, seeds)
+    ranking = ranking_frame(agents, cfg, seeds)
     us_raw = ultrasonic_table(cfg.ultrasonic_repeats, cfg.ultrasonic_readings, cfg.ultrasonic_warmup)
     us = ultrasonic_summary(us_raw)
-    claims = make_claims(cfg, ev, hist, scenes, us_raw)
+    claims = make_claims(cfg, ev, hist, scenes, us_raw, ranking)
     env = make_env(cfg)
     flights = {name: fly(pol, env, 0) for name, pol in
                (("random", random_policy(seeds[0])), ("straight", straight_policy), ("reactive", reactive_policy),
@@ -184,7 +204,7 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
         "table1": P.table1_side_by_side(us),
         "distance_by_policy": P.distance_by_policy(ev),
     }
-    tables = {"evaluation": ev, "summary": summary, "scenes": scenes, "history": hist,
+    tables = {"evaluation": ev, "summary": summary, "scenes": scenes, "history": hist, "q_ranking": ranking,
               "ultrasonic_raw": us_raw, "ultrasonic": us}
     return ExperimentResult(CHAPTER, budget, seeds, tables=tables, figures=figures, claims=claims,
                             extra={"agents": agents, "flights": flights})

@@ -1,7 +1,8 @@
 """Chapter 02's claims: the paper's findings (§5.2, Figs. 33-34, 39-40, Table 1) judged with :mod:`navlab.claims`.
 
 Each rule is stated in the verdict it gives: distance and collision-free flights against each reference, max Q
-rising (by construction with these rewards), the loss diverging past 150 000 steps beyond Q's own growth
+rising (by construction with these rewards, a fact and not a reproduced claim), the skill a rising Q is read as
+(:func:`q_ranks_the_reward`: Q orders the actions as the cell reward does, against a shuffled-reward control), the loss diverging past 150 000 steps beyond Q's own growth
 (:func:`loss_diverges`), the scripted scenes, and the filtered HC-SR04's error and reading time.
 """
 
@@ -15,7 +16,7 @@ from navlab.experiments.ch02_config import PAPER_DISTANCES_CM, STUDY, Ch02Config
 from navlab.experiments.ch02_flights import reading_time_bound
 from navlab.papers import table as paper_table
 
-__all__ = ["loss_diverges", "make_claims"]
+__all__ = ["loss_diverges", "q_ranks_the_reward", "make_claims"]
 
 
 def _per_seed(ev: pd.DataFrame, policy: str, col: str = "distance_m") -> list[float]:
@@ -67,10 +68,28 @@ def loss_diverges(hist: pd.DataFrame, before: tuple[float, float] = (100_000, 15
                         "growing only with the Q scale is not a divergence")
 
 
+def q_ranks_the_reward(ranking: pd.DataFrame) -> C.Decision:
+    """Does the learned Q order the 25 actions as the depth-cell reward does, beyond chance?
+
+    ``ranking``: one row per state (``seed, rho, rho_shuffled``, :func:`~navlab.experiments.ch02_flights.
+    q_reward_ranking`). Per seed, the mean Spearman ρ between Q(s, ·) and the cells' rewards must exceed the mean
+    ρ against the same rewards shuffled across the cells, beyond the spread over seeds (``greater``: mean ± std
+    ranges apart, at least 2 seeds). Unlike "max Q rises", a learner without the skill fails it: an untrained or
+    image-blind Q scores as its control (tests/test_ch02_experiment.py shows both).
+    """
+    if ranking is None or ranking.empty:
+        return C.undetermined("rule: per seed, mean Spearman ρ(Q(s,·), cell reward) above ρ against the shuffled "
+                              "rewards, beyond the spread over seeds; no states measured")
+    g = ranking.groupby("seed")
+    return C.greater(g["rho"].mean().tolist(), g["rho_shuffled"].mean().tolist(),
+                     names=("ρ(Q, cell reward)", "ρ(Q, shuffled reward)"), fmt="{:.3f}")
+
+
 def make_claims(cfg: Ch02Config | str, ev: pd.DataFrame, hist: pd.DataFrame, scenes: pd.DataFrame,
-                us: pd.DataFrame) -> pd.DataFrame:
+                us: pd.DataFrame, ranking: pd.DataFrame | None = None) -> pd.DataFrame:
     """The chapter's claims table from the evaluation (``ev``: one row per flight, policy, seed), the training
-    ``hist`` (seed, timestep, loss, max_q), the scripted ``scenes`` and the raw ultrasonic table ``us``.
+    ``hist`` (seed, timestep, loss, max_q), the scripted ``scenes``, the raw ultrasonic table ``us`` and the
+    Q-ranking states (``ranking``: seed, rho, rho_shuffled; None: not measured).
 
     ``cfg``: the run's config, or a budget name (tests of the claim rules call it so)."""
     cfg = as_config(cfg)
@@ -108,6 +127,18 @@ def make_claims(cfg: Ch02Config | str, ev: pd.DataFrame, hist: pd.DataFrame, sce
                                measured=f"{measured.holds} ({measured.evidence.split('; ', 1)[-1]})")
     rows.append(C.claim("the maximum Q-value rises during training (holds by construction with these rewards, not a "
                         "sign of learning)", "Fig. 34: max Q rises over the iterations", ours, dq))
+    # the skill a rising Q is read as: Q knows which cells are free (replaces "max Q rises" as the test of learning)
+    if ranking is None or ranking.empty:
+        ours = "not measured"
+    else:
+        g = ranking.groupby("seed")
+        ours = (f"mean Spearman ρ over {len(ranking)} states of greedy flights: Q vs cell reward "
+                f"{C.fmt_spread(g['rho'].mean().tolist(), '{:.3f}')}, vs shuffled reward "
+                f"{C.fmt_spread(g['rho_shuffled'].mean().tolist(), '{:.3f}')}")
+    rows.append(C.claim("the learned Q ranks the 25 actions as the depth-cell reward does (beyond a shuffled-reward "
+                        "control; a learner without the skill fails this)",
+                        "Fig. 34: max Q rises (read as learning); not measured in the paper", ours,
+                        q_ranks_the_reward(ranking)))
     # the loss diverges past 150 000 iterations (Fig. 33)
     if hist.empty or hist["timestep"].max() < 190_000:
         dl = C.undetermined("rule: mean loss over 150k–200k steps above 100k–150k beyond the spread over "

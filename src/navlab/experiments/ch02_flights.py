@@ -27,7 +27,7 @@ from navlab.experiments.ch02_config import PAPER_DISTANCES_CM, STUDY, Ch02Config
 from navlab.papers import table as paper_table
 from navlab.paths import data_path
 
-__all__ = ["Policy", "random_policy", "straight_policy", "reactive_policy", "model_policy", "Flight", "fly",
+__all__ = ["Policy", "random_policy", "straight_policy", "reactive_policy", "model_policy", "q_reward_ranking", "Flight", "fly",
            "evaluate", "scene_world", "scene_env", "fly_scene", "scene_offsets", "scene_success", "ultrasonic_table",
            "ultrasonic_summary", "tracking_trace", "reading_time_bound"]
 
@@ -215,3 +215,42 @@ def reading_time_bound(distance_cm: float | None = None, pings: int = 5) -> floa
     s = HCSR04()
     d = max(PAPER_DISTANCES_CM) if distance_cm is None else distance_cm
     return pings * (s.echo_time_us(d) * 1e-6 + s.trigger_s + s.settle_s)
+
+
+# ----------------------------------------------------------------------------------------------
+# does Q know the reward? (#21: the skill behind Fig. 34's rising Q)
+def q_reward_ranking(q_fn: Callable[[np.ndarray], np.ndarray], env: AeroForestEnv, starts: Sequence[int],
+                     seed: int = 0, max_steps: int = 100) -> pd.DataFrame:
+    """How well ``q_fn``'s 25 action values rank the actions as the depth-cell reward does, on the states of
+    greedy flights (the action with the largest Q) from ``starts``, at most ``max_steps`` states each.
+
+    Per state: Spearman's ρ between Q(s, ·) and the reward each action's cell would give (``env.cell_rewards()``,
+    raveled as the actions are), and the **shuffled-reward control**: ρ between Q(s, ·) and the same 25 rewards in
+    a random order (a fresh permutation per state, from ``seed``). A learner that has learnt which cells are free
+    scores well above its control; one that has not (an untrained network, a Q that ignores the image) scores
+    about as its control, near 0. States whose cells all give the same reward (ρ undefined) are left out.
+
+    Args:
+        q_fn: observation -> Q-values, shape (25,) (e.g. ``lambda o: q_values(model, o)[0].numpy()``).
+        env: the chapter's env; starts: its fixed start indices; seed: the permutations' generator;
+        max_steps: states taken per flight.
+
+    Returns:
+        One row per state: ``start``, ``step``, ``rho``, ``rho_shuffled``.
+    """
+    from scipy.stats import spearmanr
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for start in starts:
+        obs, _ = env.reset(options={"start": int(start)})
+        for step in range(int(max_steps)):
+            q = np.asarray(q_fn(obs), dtype=float).ravel()
+            r = env.cell_rewards().ravel()
+            if np.ptp(r) > 0 and np.ptp(q) > 0:
+                rows.append({"start": int(start), "step": step, "rho": float(spearmanr(q, r).statistic),
+                             "rho_shuffled": float(spearmanr(q, rng.permutation(r)).statistic)})
+            obs, _, term, trunc, _ = env.step(int(np.argmax(q)))
+            if term or trunc:
+                break
+    return pd.DataFrame(rows, columns=["start", "step", "rho", "rho_shuffled"])

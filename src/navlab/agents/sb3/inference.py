@@ -20,7 +20,7 @@ import numpy as np
 if TYPE_CHECKING:  # SB3 imports torch: keep importing this module cheap
     import torch
 
-__all__ = ["greedy_q_policy", "q_values"]
+__all__ = ["greedy_q_policy", "q_function", "q_values"]
 
 
 def _prepared(model: Any) -> tuple[Any, tuple[int, ...], bool]:
@@ -67,3 +67,9 @@ def greedy_q_policy(model: Any) -> Callable[[np.ndarray], int]:
     """
     q_net, shape, scale = _prepared(model)
     return lambda obs: int(_forward(q_net, shape, scale, obs).argmax(dim=1)[0])
+
+
+def q_function(model: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """``obs -> Q(obs, ·)`` as a float array of shape (n_actions,), the bookkeeping done once (:func:`q_values`)."""
+    q_net, shape, scale = _prepared(model)
+    return lambda obs: _forward(q_net, shape, scale, obs)[0].numpy()
