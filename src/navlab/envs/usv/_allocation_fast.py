@@ -8,8 +8,9 @@ backtracking, stopping rule and active-set moves) compiled, with the 6 x 6 norma
 variables solved by a Cholesky factorisation instead of LAPACK's LU (``numpy.linalg.solve``).
 
 It is therefore a different *float path*, not a different method: the minimiser is the same to rounding
-(tests/test_usv_allocation.py: on 2 x 1000 random commands from random previous azimuths and thrusts, every
-call agrees with the reference to 1e-6 N and 1e-9 rad, and the same number of linearisation steps), and like
+(measured on 3 x 1000 random commands from random previous azimuths and thrusts: within 1.4e-8 N and 3e-10 rad
+of the reference, with the same number of linearisation steps on every call; tests/test_usv_allocation.py holds
+2 x 500 of them to 1e-6 N and 1e-8 rad), and like
 a CPU with other kernels its last bits can grow along an episode near an obstacle. docs/ch04.md gives the
 measured spread against the shipped evaluation cache (within ``ch04.CACHE_TOLERANCE``).
 

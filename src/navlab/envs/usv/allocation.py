@@ -297,7 +297,7 @@ class QPAllocator(_Allocator):
             or ``"bvls"`` (``scipy.optimize.lsq_linear``; used anyway when w_u or Omega is 0, where
             the problem may be rank deficient).
         compiled: with ``inner="active_set"``, run each call through the compiled copy of this loop
-            (:func:`navlab.envs.usv._allocation_fast.qp_solve`, numba: the same steps, about 30x faster)
+            (:func:`navlab.envs.usv._allocation_fast.qp_allocate`, numba: the same steps, ~15 µs a call instead of ~1 ms)
             instead of the NumPy reference below; ``False`` keeps the reference (tests, benchmarks).
 
     >>> alloc = QPAllocator()
