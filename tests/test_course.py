@@ -501,3 +501,21 @@ def test_a2_q2_and_q4_hidden_tests_reject_wrong_answers():
     assert _outcomes("a2_reward_design", "q4_metrics", ns(good)) == [True]
     for wrong in (percent, clearance_over_all):
         assert _outcomes("a2_reward_design", "q4_metrics", ns(wrong)) == [False], wrong.__name__
+
+
+def test_course_imports_an_assignment_only_when_one_of_its_names_is_used():
+    """``navlab.course`` is lazy (PEP 562): A1's names, or otter's tooling, load without torch; every public name
+    still resolves, and an unknown one is an AttributeError naming it."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom navlab import course\n"
+            "course.train_with_update, course.grade, course.check_student_copy\n"
+            "print(sorted(m for m in ('torch', 'stable_baselines3', 'navlab.course.a6_safersac') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
+    missing = [n for n in course.__all__ if not hasattr(course, n)]
+    assert not missing and "make_sac_actor" in dir(course)
+    assert course.a2_reward_design.A2_CACHED_EPISODES  # a submodule, as an attribute
+    with pytest.raises(AttributeError, match="no_such_name"):
+        course.no_such_name  # noqa: B018

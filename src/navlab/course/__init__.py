@@ -48,77 +48,54 @@ Every public name is importable from ``navlab.course`` itself, which is what the
 otter is an instructor's tool: it comes with the ``course`` extra (``pip install -e '.[course]'``).
 """
 
-from navlab.course.a1_tabular_control import (UpdateFn, cliff_side_cells, compare_on_map, is_implemented, safe_path_effect,
-                                             train_with_update)
-from navlab.course.a2_reward_design import (
-    CA1_TARGET,
-    RewardTarget,
-    ShapedReward,
-    TermFn,
-    evaluate_pretrained,
-    fill_evaluation_cache,
-    finetune_control,
-    finetune_with_term,
-    grid_name,
-    kit_metrics,
-    pretrained_grid_table,
-    shaped_env,
-    term_is_implemented,
-)
-from navlab.course.a3_dqn import (A3_ENV, A3_EVAL_STARTS, A3_SETTINGS, A3_TARGET, DQNSettings, a3_env,
-                                  evaluate_q_network, grade_dqn_training, make_q_network, obs_tensor,
-                                  random_policy_returns)
-from navlab.course.a4_actor_critic import (A4_EVAL_EPISODES, A4_OMEGA, A4_SETTINGS, A4_TARGET, A2CSettings, a4_env,
-                                           evaluate_actor, grade_a2c_training, make_actor, make_critic,
-                                           random_policy_score)
-from navlab.course.a5_servoing import (A5_BAND, A5_ENV, A5_EVAL_STARTS, A5_GAINS, A5_MAX_PO, A5_SETTINGS,
-                                       A5_STEP_SECONDS, A5_STEP_STARTS, A5_TARGET, DDPGSettings, a5_env,
-                                       evaluate_servo_actor, grade_ddpg_training, make_servo_actor,
-                                       make_servo_critic, servo_random_score, step_response)
-from navlab.course.a6_safersac import (A6_DT, A6_ENV, A6_EPS, A6_EVAL_SEEDS, A6_OMEGA_BASE, A6_SETTINGS, A6_TARGET,
-                                       A6_THETA_OBS, A6_V_BASE, A6NavEnv, SACSettings, a6_env, a6_lidar_zones,
-                                       a6_random_score, a6_reference_command, evaluate_sac_actor,
-                                       grade_sac_training, make_sac_actor, make_sac_critic)
-from navlab.course.command import main
-from navlab.course.grading import TrainingTarget, own_code_problems
-from navlab.course.leaks import MasterCell, check_student_copy, master_secrets, master_tests, run_master_test, walk_master
-from navlab.course.otter_tools import (
-    ASSIGNMENTS_DIR,
-    BUILD_DIR,
-    COURSE_DIR,
-    BuiltAssignment,
-    CourseError,
-    GradeReport,
-    build_assignment,
-    build_assignments,
-    grade,
-    list_assignments,
-    locate_build,
-    master_notebook,
-    notebook_grader,
-    parse_results,
-)
+# Every public name is importable from navlab.course, but a module is imported only when one of its names is first
+# asked for (PEP 562): A1's kernels then never import torch for A6, and `otter run` / `navlab course build` load
+# only otter_tools. Measured on the 2-core box: `import navlab.course` took 1.65 CPU-s with the six assignments
+# imported eagerly; a kernel of A1 imported torch, Stable-Baselines3 and the SaferSAC agent for nothing.
+_SOURCES: dict[str, tuple[str, ...]] = {
+    "a1_tabular_control": ("UpdateFn", "cliff_side_cells", "compare_on_map", "is_implemented", "safe_path_effect",
+        "train_with_update"),
+    "a2_reward_design": ("CA1_TARGET", "RewardTarget", "ShapedReward", "TermFn", "evaluate_pretrained",
+        "fill_evaluation_cache", "finetune_control", "finetune_with_term", "grid_name", "kit_metrics",
+        "pretrained_grid_table", "shaped_env", "term_is_implemented"),
+    "a3_dqn": ("A3_ENV", "A3_EVAL_STARTS", "A3_SETTINGS", "A3_TARGET", "DQNSettings", "a3_env", "evaluate_q_network",
+        "grade_dqn_training", "make_q_network", "obs_tensor", "random_policy_returns"),
+    "a4_actor_critic": ("A4_EVAL_EPISODES", "A4_OMEGA", "A4_SETTINGS", "A4_TARGET", "A2CSettings", "a4_env",
+        "evaluate_actor", "grade_a2c_training", "make_actor", "make_critic", "random_policy_score"),
+    "a5_servoing": ("A5_BAND", "A5_ENV", "A5_EVAL_STARTS", "A5_GAINS", "A5_MAX_PO", "A5_SETTINGS", "A5_STEP_SECONDS",
+        "A5_STEP_STARTS", "A5_TARGET", "DDPGSettings", "a5_env", "evaluate_servo_actor", "grade_ddpg_training",
+        "make_servo_actor", "make_servo_critic", "servo_random_score", "step_response"),
+    "a6_safersac": ("A6_DT", "A6_ENV", "A6_EPS", "A6_EVAL_SEEDS", "A6_OMEGA_BASE", "A6_SETTINGS", "A6_TARGET",
+        "A6_THETA_OBS", "A6_V_BASE", "A6NavEnv", "SACSettings", "a6_env", "a6_lidar_zones", "a6_random_score",
+        "a6_reference_command", "evaluate_sac_actor", "grade_sac_training", "make_sac_actor", "make_sac_critic"),
+    "command": ("main",),
+    "grading": ("TrainingTarget", "own_code_problems"),
+    "leaks": ("MasterCell", "check_student_copy", "master_secrets", "master_tests", "run_master_test", "walk_master"),
+    "otter_tools": ("ASSIGNMENTS_DIR", "BUILD_DIR", "COURSE_DIR", "BuiltAssignment", "CourseError", "GradeReport",
+        "build_assignment", "build_assignments", "grade", "list_assignments", "locate_build", "master_notebook",
+        "notebook_grader", "parse_results"),
+}
+_WHERE = {name: module for module, names in _SOURCES.items() for name in names}
 
-__all__ = [
-    "ASSIGNMENTS_DIR", "BUILD_DIR", "CA1_TARGET", "COURSE_DIR", "BuiltAssignment", "CourseError", "GradeReport",
-    "MasterCell", "RewardTarget", "ShapedReward", "TermFn", "UpdateFn", "build_assignment", "build_assignments",
-    "check_student_copy", "cliff_side_cells", "compare_on_map", "evaluate_pretrained", "fill_evaluation_cache", "finetune_with_term", "grade",
-    "grid_name", "is_implemented", "kit_metrics", "list_assignments", "locate_build", "main", "master_notebook",
-    "master_secrets", "master_tests", "notebook_grader", "parse_results", "pretrained_grid_table", "run_master_test",
-    "safe_path_effect", "finetune_control",
-    "shaped_env", "term_is_implemented", "train_with_update", "walk_master",
-    # A3, A4 and what they share
-    "A3_ENV", "A3_EVAL_STARTS", "A3_SETTINGS", "A3_TARGET", "DQNSettings", "a3_env", "evaluate_q_network",
-    "grade_dqn_training", "make_q_network", "obs_tensor", "random_policy_returns",
-    "A4_EVAL_EPISODES", "A4_OMEGA", "A4_SETTINGS", "A4_TARGET", "A2CSettings", "a4_env", "evaluate_actor",
-    "grade_a2c_training", "make_actor", "make_critic", "random_policy_score",
-    "TrainingTarget", "own_code_problems",
-    # A5
-    "A5_BAND", "A5_ENV", "A5_EVAL_STARTS", "A5_GAINS", "A5_MAX_PO", "A5_SETTINGS", "A5_STEP_SECONDS",
-    "A5_STEP_STARTS", "A5_TARGET", "DDPGSettings", "a5_env", "evaluate_servo_actor", "grade_ddpg_training",
-    "make_servo_actor", "make_servo_critic", "servo_random_score", "step_response",
-    # A6
-    "A6_DT", "A6_ENV", "A6_EPS", "A6_EVAL_SEEDS", "A6_OMEGA_BASE", "A6_SETTINGS", "A6_TARGET", "A6_THETA_OBS",
-    "A6_V_BASE", "A6NavEnv", "SACSettings", "a6_env", "a6_lidar_zones", "a6_random_score", "a6_reference_command",
-    "evaluate_sac_actor", "grade_sac_training", "make_sac_actor", "make_sac_critic",
-]
+
+def __getattr__(name: str):
+    """The public name ``name``, imported from its module on first use (then cached in this module); a submodule
+    (``course.a2_reward_design``) is imported as ``import navlab.course.a2_reward_design`` would."""
+    import importlib
+    import pkgutil
+
+    module = _WHERE.get(name)
+    if module is None:
+        if name in {m.name for m in pkgutil.iter_modules(__path__)}:  # a submodule, e.g. course.a2_reward_design
+            return importlib.import_module(f"navlab.course.{name}")
+        raise AttributeError(f"module 'navlab.course' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"navlab.course.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
+
+
+__all__ = list(_WHERE)
