@@ -322,6 +322,11 @@ def test_classifier_sweep_gives_the_table_s_rows_one_file_per_fit(tmp_path):
     assert files == sorted(f"clf_smoke_test{t}_{s}_{m}.json" for t in (0, 1)
                            for s, m in (("paper", "CNN6"), ("paper", "L2R-LR"), ("grouped", "L2R-LR")))
     swept = ch05.classifier_rows_from_sweep(load_results(out))
+    # the shipped fits are read the same way, that budget's only (data/sweeps/ch05_classifiers_<budget>/ at full)
+    pd.testing.assert_frame_equal(ch05.shipped_classifier_rows("smoke", out), swept)
+    assert ch05.shipped_classifier_rows("quick", out).empty
+    assert ch05.fit_coverage(swept, ch05.CONFIG.smoke, "grouped") == {"CNN5": 0, "L2R-LR": 2}
+    assert ch05.shipped_fits_dir("full").parts[-2:] == ("sweeps", "ch05_classifiers_full")
     table = ch05.classifier_table("smoke")
     table = table[table.classifier.isin(["CNN6", "L2R-LR"])].reset_index(drop=True)
     cols = ["test", "split", "classifier", "set", "n_train", "n_test", "C", "epochs"] + ch05.SCORE_COLS
@@ -334,3 +339,22 @@ def test_classifier_sweep_gives_the_table_s_rows_one_file_per_fit(tmp_path):
         ch05.SWEEP.runs("smoke", [0], {"study": "cnn"})
     with pytest.raises(ValueError, match="study=classifiers"):
         ch05.SWEEP.runs("smoke", [0], {"models": "CNN5"})
+
+
+def test_shipped_full_classifier_fits_are_fits_of_the_full_config():
+    """Every file in data/sweeps/ch05_classifiers_full/ is one run of the full config's classifier sweep (the
+    same run id and parameters), with its training and test rows on the paper's data size."""
+    from navlab.sweep import load_results
+
+    folder = ch05.shipped_fits_dir("full")
+    assert (folder / "README.md").is_file()
+    runs = {r.run_id: r.params for r in ch05.classifier_sweep_runs(ch05.CONFIG.full)}
+    results = load_results(folder)
+    for res in results:
+        assert runs[res["run_id"]] == res["params"], res["run_id"]
+        train, test = res["result"]["rows"]
+        assert (train["set"], test["set"]) == ("train", "test")
+        assert train["n_train"] + test["n_test"] + 1_500 == 10_000 or res["params"]["split"] == "grouped"
+        assert 0.5 < test["f1_c1"] <= 1 and test["ms_per_image"] > 0
+    rows = ch05.shipped_classifier_rows("full")
+    assert len(rows) == 2 * len(results)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import time
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -152,6 +153,34 @@ def classifier_rows_from_sweep(results: Sequence[Mapping[str, Any]]) -> pd.DataF
                                    model_order[res["params"]["classifier"]]))
     rows = [r for res in runs for r in res["result"]["rows"]]  # each fit's train row, then its test row
     return pd.DataFrame(rows)
+
+
+def shipped_fits_dir(budget: str = "full") -> Path:
+    """``data/sweeps/ch05_classifiers_<budget>/``: the classifier fits of the paper's scale that ship with the kit,
+    one sweep result file per fit, written there by ``navlab sweep ch05 --budget full --set study=classifiers
+    --set models=... --out data/sweeps/ch05_classifiers_full`` (the folder's README names the command and what is in)."""
+    from navlab.paths import data_path
+
+    return data_path("sweeps", f"ch05_classifiers_{budget}")
+
+
+def shipped_classifier_rows(cfg: Ch05Config | str | None, folder: str | Path | None = None) -> pd.DataFrame:
+    """The shipped fits of ``cfg.budget`` (:func:`shipped_fits_dir`, or ``folder``) as :func:`classifier_table`'s
+    rows; empty when none is shipped. Only files of that budget are read; the fits may be any subset of
+    :func:`classifier_sweep_runs` (:func:`fit_coverage` says which are missing)."""
+    from navlab.sweep import load_results
+
+    cfg = as_config(cfg)
+    results = [r for r in load_results(shipped_fits_dir(cfg.budget) if folder is None else folder)
+               if r.get("params", {}).get("study") == "classifiers" and r["params"].get("budget") == cfg.budget]
+    return classifier_rows_from_sweep(results)
+
+
+def fit_coverage(clf: pd.DataFrame, cfg: Ch05Config, split: str) -> dict[str, int]:
+    """For each classifier ``cfg`` fits on ``split`` (:func:`models_of`), how many of its ``cfg.clf_tests``
+    evaluation tests ``clf`` holds (a shipped subset of the paper's scale may hold fewer, or none)."""
+    d = clf[(clf.split == split) & (clf.set == "test")] if len(clf) else clf
+    return {m: int(d[d.classifier == m].test.nunique()) if len(d) else 0 for m in models_of(cfg, split)}
 
 
 SCORE_COLS = ["precision_c1", "precision_c2", "recall_c1", "recall_c2", "f1_c1", "f1_c2"]
