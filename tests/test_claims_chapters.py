@@ -114,7 +114,7 @@ def test_ch05_every_cnn_must_beat_the_linear_models():
     # OLD code: combine({no, undetermined}) -> "undetermined"; "every CNN beats them" is refuted: "no".
     clf = _clf({"CNN1": [0.950, 0.951, 0.952], "CNN2": [0.960, 0.966, 0.972],
                 "L2R-LR": [0.961, 0.962, 0.963], "L-SVM": [0.964, 0.965, 0.966]})
-    row = [r for r in ch05._classifier_claims(clf) if r["claim"].startswith("Every CNN")][0]
+    row = [r for r in ch05.classifier_claims(clf) if r["claim"].startswith("Every CNN")][0]
     assert row["holds"] == "no" and row["evidence"].startswith("rule: universal claim")
 
 
@@ -127,21 +127,21 @@ def test_ch05_a_universal_claim_over_a_subset_of_the_cnns_is_not_yes():
     cfg = replace(ch05.CONFIG.full, clf_tests=3, cnns=("CNN1", "CNN5", "CNN6"))
     lin = {"L2R-LR": [0.961, 0.962, 0.963], "L-SVM": [0.964, 0.965, 0.966]}
     clf = _clf({"CNN5": [0.980, 0.981, 0.982], "CNN6": [0.975, 0.976, 0.977], **lin}).assign(ms_per_image=1.0)
-    old = [r for r in ch05._classifier_claims(clf) if r["claim"].startswith("Every CNN")][0]
+    old = [r for r in ch05.classifier_claims(clf) if r["claim"].startswith("Every CNN")][0]
     assert old["holds"] == "yes"  # OLD: judged on the CNNs that happen to be in, CNN1 never fitted
-    row = [r for r in ch05._classifier_claims(clf, cfg) if r["claim"].startswith("Every CNN")][0]
+    row = [r for r in ch05.classifier_claims(clf, cfg) if r["claim"].startswith("Every CNN")][0]
     assert row["holds"] == "undetermined" and "CNN1: not every fit is in" in row["evidence"]
     assert "not fitted: CNN1" in row["ours"]
     # a CNN with 2 of its 3 fits is not judged either
     part = clf[~((clf.classifier == "CNN6") & (clf.test == 2))]
-    row = [r for r in ch05._classifier_claims(part, cfg) if r["claim"].startswith("Every CNN")][0]
+    row = [r for r in ch05.classifier_claims(part, cfg) if r["claim"].startswith("Every CNN")][0]
     assert row["holds"] == "undetermined" and "CNN6 2/3" in row["evidence"]
     # ... while a fitted CNN that loses refutes the claim, missing ones or not
     lost = _clf({"CNN5": [0.950, 0.951, 0.952], "CNN6": [0.975, 0.976, 0.977], **lin})
-    row = [r for r in ch05._classifier_claims(lost, cfg) if r["claim"].startswith("Every CNN")][0]
+    row = [r for r in ch05.classifier_claims(lost, cfg) if r["claim"].startswith("Every CNN")][0]
     assert row["holds"] == "no"
     # Fig. 8's trade-off and the filter-size pair need every classifier: undetermined, not dropped
-    rows = {r["claim"].split(" (")[0]: r for r in ch05._classifier_claims(clf, cfg)}
+    rows = {r["claim"].split(" (")[0]: r for r in ch05.classifier_claims(clf, cfg)}
     assert rows["CNN5 is the best speed-accuracy trade-off"]["holds"] == "undetermined"
     assert "CNN1 0/3" in rows["CNN5 is the best speed-accuracy trade-off"]["evidence"]
 

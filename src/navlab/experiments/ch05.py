@@ -38,7 +38,8 @@ from navlab import claims as C
 from navlab.envs.servo import (FIRST_SHAPING, ServoEnv, ServoParams, TrackingRun, project_corners, rhomboid_path,
                                roi_error, rollout_tracking, shaping)
 from navlab.experiments import ch05_train as T
-from navlab.experiments.ch05_claims import noise_free_claims, q_rises_within_seeds, training_curve_stats
+from navlab.experiments.ch05_claims import (classifier_claims, noise_free_claims, q_rises_within_seeds,  # noqa: F401
+                                            training_curve_stats)
 from navlab.experiments.ch05_classifiers import (SCORE_COLS, classifier_fit, classifier_rows_from_sweep,  # noqa: F401
                                               classifier_sweep_one, classifier_sweep_runs, classifier_table,
                                               fit_coverage, shipped_classifier_rows, shipped_fits_dir, table4_ours,
@@ -522,7 +523,7 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
     two claims that pixel noise moves most (error std, smoothness) are judged there too, so that the verdict at
     1 px is not read as the agents' own roughness: they never saw noise while training. ``clf_cfg``: the config
     whose classifiers Tables 3-4's claims are about (a fit it has and ``clf`` lacks is an undetermined case; see
-    :func:`_classifier_claims`); ``None``: the classifiers in ``clf``.
+    :func:`~navlab.experiments.ch05_claims.classifier_claims`); ``None``: the classifiers in ``clf``.
     """
     out = []
     cl = rows[rows.approach == "Classic"]
@@ -590,93 +591,8 @@ def claims(rows: pd.DataFrame, sweep: pd.DataFrame, conv: Mapping[str, np.ndarra
                            f"final |e|: classic {final_c:.2g} px, RL {C.fmt_spread(rl_final) if rl_final else 'n/a'}",
                            C.every(parts, what="parts")))
     if clf is not None and len(clf):
-        out += _classifier_claims(clf, clf_cfg)
+        out += classifier_claims(clf, clf_cfg)
     return C.claims_table(out)
-
-
-def _f1(clf: pd.DataFrame, split: str, name: str) -> pd.Series:
-    d = clf[(clf.split == split) & (clf.set == "test") & (clf.classifier == name)]
-    return d.set_index("test")[["f1_c1", "f1_c2"]].mean(axis=1)
-
-
-def _classifier_claims(clf: pd.DataFrame, cfg: Ch05Config | None = None) -> list[dict]:
-    """Tables 3-4 and Fig. 8's claims on the classifier rows ``clf``.
-
-    With ``cfg``, the classifiers the claims are about are ``cfg``'s (:func:`models_of`), each with
-    ``cfg.clf_tests`` fits per split; a classifier with fewer fits in ``clf`` (the shipped fits of the paper's scale
-    are a subset: :func:`shipped_classifier_rows`) is an *undetermined* case, so a universal claim over a subset is
-    never "yes", while one refuted case still refutes it. Without ``cfg``, the classifiers in ``clf`` are the cases.
-    """
-    from navlab.experiments.ch05_classifiers import SPLITS, fit_coverage
-
-    lin_names = ("L2R-LR", "L-SVM")
-    out = []
-    for split in SPLITS:
-        here = set(clf[clf.split == split].classifier)
-        if cfg is not None:
-            cover = fit_coverage(clf, cfg, split)
-            if not any(cover.values()):
-                continue
-            n_fits = cfg.clf_tests
-        else:
-            cover = {m: int(clf[(clf.split == split) & (clf.classifier == m)].test.nunique()) for m in sorted(here)}
-            n_fits = max(cover.values(), default=0)
-        complete = [m for m, k in cover.items() if k >= n_fits and m in here]
-        cn = [c for c in cover if c.startswith("CNN")]
-        lin = [m for m in lin_names if m in cover]
-        if not cn or not lin or (cfg is None and not [m for m in lin if m in complete]):
-            continue
-        lin_in = [m for m in lin if m in complete]
-        best_lin = pd.concat([_f1(clf, split, m) for m in lin_in], axis=1).max(axis=1) if len(lin_in) == len(lin) else None
-        cases = {}
-        for c in cn:
-            if best_lin is None or c not in complete:
-                missing = [f"{m} {cover[m]}/{n_fits}" for m in [c, *lin] if cover[m] < n_fits]
-                cases[c] = C.undetermined(f"{c}: not every fit is in at this budget ({', '.join(missing)} fits)")
-            else:
-                cases[c] = C.greater(_f1(clf, split, c), best_lin, names=(c, "best linear"), fmt="{:.4f}")
-        dec = C.every(cases, what="CNNs")
-        ours = ", ".join(f"{m} {_f1(clf, split, m).mean():.3f}" + ("" if cover[m] >= n_fits else f" ({cover[m]}/{n_fits} fits)")
-                         for m in cn + lin if cover[m])
-        absent = [m for m in cn + lin if not cover[m]]
-        out.append(C.claim(f"Every CNN beats L2R-LR and L-SVM on test F1 ({split} split)",
-                           "Table 4: CNNs 0.976-0.989, L2R-LR 0.961, L-SVM 0.965",
-                           ours + (f"; not fitted: {', '.join(absent)}" if absent else ""), dec))
-    cover = fit_coverage(clf, cfg, "paper") if cfg is not None else None
-    n_fits = cfg.clf_tests if cfg is not None else None
-    cnns = [c for c in (cover or {m: 0 for m in clf.classifier.unique()}) if c.startswith("CNN")]
-    pairs = [(a, b) for a, b in (("CNN3", "CNN1"), ("CNN8", "CNN7")) if {a, b} <= set(cnns)]
-    if pairs:
-        cases = {}
-        for a, b in pairs:
-            short = [f"{m} {cover[m]}/{n_fits}" for m in (a, b) if cover is not None and cover[m] < n_fits]
-            cases[f"{a} vs {b}"] = (C.undetermined(f"{a} vs {b}: not every fit is in ({', '.join(short)} fits)") if short else
-                                    C.greater(_f1(clf, "paper", a), _f1(clf, "paper", b), names=(a, b), fmt="{:.4f}"))
-        shown = [(a, b) for a, b in pairs if not _f1(clf, "paper", a).empty and not _f1(clf, "paper", b).empty]
-        out.append(C.claim("5 × 5 filters beat 3 × 3 (CNN3 > CNN1, CNN8 > CNN7)", "Table 4: 0.989 vs 0.985, 0.988 vs 0.986",
-                           ", ".join(f"{a} {_f1(clf, 'paper', a).mean():.3f} vs {b} {_f1(clf, 'paper', b).mean():.3f}"
-                                     for a, b in shown) or "not fitted at this budget",
-                           C.every(cases, what="pairs")))
-    d = clf[(clf.split == "paper") & (clf.set == "test")]
-    if cover is not None and "CNN5" in cover and any(k < n_fits for k in cover.values()):
-        short = [f"{m} {k}/{n_fits}" for m, k in cover.items() if k < n_fits]
-        out.append(C.claim("CNN5 is the best speed-accuracy trade-off (Fig. 8)", "Fig. 8: CNN5 nearest to (0 ms, F1 1)",
-                           "not every classifier is fitted at this budget",
-                           C.undetermined(f"rule: Fig. 8 ranks every classifier of Table 4 in each evaluation test; "
-                                          f"fits missing: {', '.join(short)}")))
-    elif "CNN5" in set(d.classifier):
-        winners = []
-        for test, g in d.groupby("test"):
-            dist = tradeoff_distance(g.reset_index(drop=True))
-            winners.append(str(dist.idxmin()))
-        k = winners.count("CNN5")
-        holds = "yes" if k == len(winners) else "no" if k == 0 else "partly"
-        out.append(C.claim("CNN5 is the best speed-accuracy trade-off (Fig. 8)", "Fig. 8: CNN5 nearest to (0 ms, F1 1)",
-                           f"nearest per test: {', '.join(winners)}",
-                           C.Decision(holds, f"rule: CNN5 nearest to (time 0, F1 1) after min-max normalisation in every "
-                                             f"evaluation test -> yes, in none -> no, else partly; CNN5 in {k}/{len(winners)} tests; "
-                                             "times are this machine's (orderings only)")))
-    return out
 
 
 # ------------------------------------------------------------------------------------------ run

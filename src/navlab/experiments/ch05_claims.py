@@ -3,7 +3,9 @@
 
 * :func:`training_curve_stats` and :func:`q_rises_within_seeds`: Fig. 10's "Q keeps rising", paired within each seed;
 * :func:`noise_free_claims`: Table 5's error-std and smoothness claims without pixel noise, the condition the
-  agents trained in (``rhomboid_table(..., noise_px=0)``).
+  agents trained in (``rhomboid_table(..., noise_px=0)``);
+* :func:`classifier_claims`: Tables 3-4 and Fig. 8 on the classifier rows (every CNN beats the linear models, 5 × 5
+  beats 3 × 3, CNN5 the best trade-off), counting a fit the config has and the rows lack as undetermined.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import numpy as np
 import pandas as pd
 
 from navlab import claims as C
+from navlab.experiments.ch05_classifiers import SPLITS, fit_coverage, tradeoff_distance
+from navlab.experiments.ch05_config import Ch05Config
 
 #: the rhomboid metrics :func:`noise_free_claims` reads (columns of ``ch05.rhomboid_table``)
 NOISE_FREE_METRICS = ("ex_std_px", "ey_std_px", "smoothness_mps_per_step")
@@ -88,3 +92,86 @@ def noise_free_claims(rows: pd.DataFrame, paper5: str) -> list[dict]:
                      f"RL {C.fmt_spread(rl.smoothness_mps_per_step, '{:.4f}')}, classic {c.smoothness_mps_per_step:.4f} "
                      "m/s per step (deterministic: one run)", dec)
     return [std, smooth]
+
+
+def _f1(clf: pd.DataFrame, split: str, name: str) -> pd.Series:
+    d = clf[(clf.split == split) & (clf.set == "test") & (clf.classifier == name)]
+    return d.set_index("test")[["f1_c1", "f1_c2"]].mean(axis=1)
+
+
+def classifier_claims(clf: pd.DataFrame, cfg: Ch05Config | None = None) -> list[dict]:
+    """Tables 3-4 and Fig. 8's claims on the classifier rows ``clf``.
+
+    With ``cfg``, the classifiers the claims are about are ``cfg``'s (:func:`models_of`), each with
+    ``cfg.clf_tests`` fits per split; a classifier with fewer fits in ``clf`` (the shipped fits of the paper's scale
+    are a subset: :func:`shipped_classifier_rows`) is an *undetermined* case, so a universal claim over a subset is
+    never "yes", while one refuted case still refutes it. Without ``cfg``, the classifiers in ``clf`` are the cases.
+    """
+    lin_names = ("L2R-LR", "L-SVM")
+    out = []
+    for split in SPLITS:
+        here = set(clf[clf.split == split].classifier)
+        if cfg is not None:
+            cover = fit_coverage(clf, cfg, split)
+            if not any(cover.values()):
+                continue
+            n_fits = cfg.clf_tests
+        else:
+            cover = {m: int(clf[(clf.split == split) & (clf.classifier == m)].test.nunique()) for m in sorted(here)}
+            n_fits = max(cover.values(), default=0)
+        complete = [m for m, k in cover.items() if k >= n_fits and m in here]
+        cn = [c for c in cover if c.startswith("CNN")]
+        lin = [m for m in lin_names if m in cover]
+        if not cn or not lin or (cfg is None and not [m for m in lin if m in complete]):
+            continue
+        lin_in = [m for m in lin if m in complete]
+        best_lin = pd.concat([_f1(clf, split, m) for m in lin_in], axis=1).max(axis=1) if len(lin_in) == len(lin) else None
+        cases = {}
+        for c in cn:
+            if best_lin is None or c not in complete:
+                missing = [f"{m} {cover[m]}/{n_fits}" for m in [c, *lin] if cover[m] < n_fits]
+                cases[c] = C.undetermined(f"{c}: not every fit is in at this budget ({', '.join(missing)} fits)")
+            else:
+                cases[c] = C.greater(_f1(clf, split, c), best_lin, names=(c, "best linear"), fmt="{:.4f}")
+        dec = C.every(cases, what="CNNs")
+        ours = ", ".join(f"{m} {_f1(clf, split, m).mean():.3f}" + ("" if cover[m] >= n_fits else f" ({cover[m]}/{n_fits} fits)")
+                         for m in cn + lin if cover[m])
+        absent = [m for m in cn + lin if not cover[m]]
+        out.append(C.claim(f"Every CNN beats L2R-LR and L-SVM on test F1 ({split} split)",
+                           "Table 4: CNNs 0.976-0.989, L2R-LR 0.961, L-SVM 0.965",
+                           ours + (f"; not fitted: {', '.join(absent)}" if absent else ""), dec))
+    cover = fit_coverage(clf, cfg, "paper") if cfg is not None else None
+    n_fits = cfg.clf_tests if cfg is not None else None
+    cnns = [c for c in (cover or {m: 0 for m in clf.classifier.unique()}) if c.startswith("CNN")]
+    pairs = [(a, b) for a, b in (("CNN3", "CNN1"), ("CNN8", "CNN7")) if {a, b} <= set(cnns)]
+    if pairs:
+        cases = {}
+        for a, b in pairs:
+            short = [f"{m} {cover[m]}/{n_fits}" for m in (a, b) if cover is not None and cover[m] < n_fits]
+            cases[f"{a} vs {b}"] = (C.undetermined(f"{a} vs {b}: not every fit is in ({', '.join(short)} fits)") if short else
+                                    C.greater(_f1(clf, "paper", a), _f1(clf, "paper", b), names=(a, b), fmt="{:.4f}"))
+        shown = [(a, b) for a, b in pairs if not _f1(clf, "paper", a).empty and not _f1(clf, "paper", b).empty]
+        out.append(C.claim("5 × 5 filters beat 3 × 3 (CNN3 > CNN1, CNN8 > CNN7)", "Table 4: 0.989 vs 0.985, 0.988 vs 0.986",
+                           ", ".join(f"{a} {_f1(clf, 'paper', a).mean():.3f} vs {b} {_f1(clf, 'paper', b).mean():.3f}"
+                                     for a, b in shown) or "not fitted at this budget",
+                           C.every(cases, what="pairs")))
+    d = clf[(clf.split == "paper") & (clf.set == "test")]
+    if cover is not None and "CNN5" in cover and any(k < n_fits for k in cover.values()):
+        short = [f"{m} {k}/{n_fits}" for m, k in cover.items() if k < n_fits]
+        out.append(C.claim("CNN5 is the best speed-accuracy trade-off (Fig. 8)", "Fig. 8: CNN5 nearest to (0 ms, F1 1)",
+                           "not every classifier is fitted at this budget",
+                           C.undetermined(f"rule: Fig. 8 ranks every classifier of Table 4 in each evaluation test; "
+                                          f"fits missing: {', '.join(short)}")))
+    elif "CNN5" in set(d.classifier):
+        winners = []
+        for test, g in d.groupby("test"):
+            dist = tradeoff_distance(g.reset_index(drop=True))
+            winners.append(str(dist.idxmin()))
+        k = winners.count("CNN5")
+        holds = "yes" if k == len(winners) else "no" if k == 0 else "partly"
+        out.append(C.claim("CNN5 is the best speed-accuracy trade-off (Fig. 8)", "Fig. 8: CNN5 nearest to (0 ms, F1 1)",
+                           f"nearest per test: {', '.join(winners)}",
+                           C.Decision(holds, f"rule: CNN5 nearest to (time 0, F1 1) after min-max normalisation in every "
+                                             f"evaluation test -> yes, in none -> no, else partly; CNN5 in {k}/{len(winners)} tests; "
+                                             "times are this machine's (orderings only)")))
+    return out
