@@ -124,3 +124,24 @@ def test_records_hash_changes_with_a_shipped_full_record(tmp_path, monkeypatch):
     assert first != empty
     (tmp_path / "ch99" / "b.json").write_text(json.dumps({"budget": "full", "seed": 1}))
     assert P.shipped_records_hash("ch99", "full") != first
+
+
+def test_records_hash_covers_the_chapter_s_shipped_sweep_results_of_that_budget(tmp_path, monkeypatch):
+    """Chapter 05's report at full reads its shipped classifier fits (data/sweeps/ch05_classifiers_full/): a fit
+    added there makes the committed report stale, as a new agent does; another budget's or chapter's does not."""
+    data = tmp_path / "data"
+    (data / "pretrained" / "ch99").mkdir(parents=True)
+    monkeypatch.setenv("NAVLAB_DATA", str(data))
+    import navlab.pretrained as P
+
+    empty = P.shipped_records_hash("ch99", "full")
+    for other in ("ch99_fits_quick", "ch98_fits_full"):
+        (data / "sweeps" / other).mkdir(parents=True)
+        (data / "sweeps" / other / "run.json").write_text("{}")
+    assert P.shipped_records_hash("ch99", "full") == empty
+    (data / "sweeps" / "ch99_fits_full").mkdir()
+    (data / "sweeps" / "ch99_fits_full" / "run0.json").write_text('{"result": 1}')
+    one = P.shipped_records_hash("ch99", "full")
+    assert one != empty
+    (data / "sweeps" / "ch99_fits_full" / "run0.json").write_text('{"result": 2}')
+    assert P.shipped_records_hash("ch99", "full") not in (empty, one)

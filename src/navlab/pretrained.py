@@ -103,8 +103,10 @@ def no_training() -> Iterator[None]:
 
 
 def shipped_records_hash(chapter: str, budget: str) -> str:
-    """SHA-256 over the records (``<name>.json``) of the agents ``chapter`` ships at ``budget``, in name order:
-    what a committed report built from them is checked against (empty set: the hash of nothing)."""
+    """SHA-256 over the records (``<name>.json``) of the agents ``chapter`` ships at ``budget``, in name order,
+    and over the sweep results it ships for that budget (``data/sweeps/<chapter>_<what>_<budget>/*.json``, e.g.
+    chapter 05's classifier fits at full): what a committed report built from them is checked against (empty set:
+    the hash of nothing, so a chapter that ships no sweep results keeps the hash it had)."""
     h = hashlib.sha256()
     folder = shipped_dir(chapter)
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
@@ -114,6 +116,9 @@ def shipped_records_hash(chapter: str, budget: str) -> str:
         except json.JSONDecodeError:
             continue
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    sweeps = data_path("sweeps")
+    for path in sorted(sweeps.glob(f"{chapter}_*_{budget}/*.json")) if sweeps.is_dir() else []:
+        h.update(f"{path.parent.name}/{path.name}".encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 
