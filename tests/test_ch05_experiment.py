@@ -358,3 +358,5 @@ def test_shipped_full_classifier_fits_are_fits_of_the_full_config():
         assert 0.5 < test["f1_c1"] <= 1 and test["ms_per_image"] > 0
     rows = ch05.shipped_classifier_rows("full")
     assert len(rows) == 2 * len(results)
+    # what run() and notebook 05 show at full: these rows, nothing trained
+    pd.testing.assert_frame_equal(ch05.classifier_rows("full"), rows)

@@ -176,6 +176,16 @@ def shipped_classifier_rows(cfg: Ch05Config | str | None, folder: str | Path | N
     return classifier_rows_from_sweep(results)
 
 
+def classifier_rows(cfg: Ch05Config | str | None = None, progress: bool = False) -> pd.DataFrame:
+    """Tables 3-4's rows as the chapter shows them: at ``full``, the shipped fits of the paper's scale
+    (:func:`shipped_classifier_rows`, a subset that grows session by session) when there are any; else every fit of
+    ``cfg`` trained now (:func:`classifier_table`). ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05
+    passes one)."""
+    cfg = as_config(cfg)
+    shipped = shipped_classifier_rows(cfg) if cfg.budget == "full" else pd.DataFrame()
+    return shipped if len(shipped) else classifier_table(cfg, progress=progress)
+
+
 def fit_coverage(clf: pd.DataFrame, cfg: Ch05Config, split: str) -> dict[str, int]:
     """For each classifier ``cfg`` fits on ``split`` (:func:`models_of`), how many of its ``cfg.clf_tests``
     evaluation tests ``clf`` holds (a shipped subset of the paper's scale may hold fewer, or none)."""
