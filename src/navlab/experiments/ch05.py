@@ -42,8 +42,8 @@ from navlab.experiments.ch05_claims import (classifier_claims, noise_free_claims
                                             training_curve_stats)
 from navlab.experiments.ch05_classifiers import (SCORE_COLS, classifier_fit, classifier_rows_from_sweep,  # noqa: F401
                                               classifier_rows, classifier_sweep_one, classifier_sweep_runs,
-                                              classifier_table, fit_coverage, shipped_classifier_rows, shipped_fits_dir, table4_ours,
-                                              tradeoff_distance)
+                                              classifier_table, fit_coverage, shipped_classifier_rows,
+                                              shipped_fits_dir, table4_ours, tradeoff_distance)
 from navlab.experiments.base import Experiment, ExperimentResult
 from navlab.experiments.ch05_config import AGENT_WEIGHTS, CONFIG, Ch05Config, as_config, default_seeds  # noqa: F401 (re-exported)
 from navlab.pretrained import agent_name, find_pretrained, get_or_train, save_pretrained, training_allowed
@@ -632,9 +632,9 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     # paper's scale costs days of CPU, so the run reads the fits the resumable sweep wrote into data/sweeps/ (a subset;
     # the claims count what is missing as undetermined). With none shipped, a run on shipped agents only (`navlab
     # report --no-train`) leaves the classifiers out and says so.
-    shipped_clf = shipped_classifier_rows(cfg) if classifiers and cfg.budget == "full" else pd.DataFrame()
-    skip_clf = classifiers and cfg.budget == "full" and not training_allowed() and not len(shipped_clf)
-    clf = classifier_rows(cfg, progress=progress) if classifiers and not skip_clf else None
+    clf = (classifier_rows(cfg, progress=progress, train=cfg.budget != "full" or training_allowed())
+           if classifiers else None)
+    skip_clf = classifiers and clf is None
     tables = {"rhomboid_runs": rows, "table5": pd.concat([table5_ours(rows), papers.table(STUDY, "table5").assign(
         approach=lambda d: d.approach + " (paper)")], ignore_index=True), "table5_noise_free": table5_ours(rows0),
         "lambda_sweep": sweep.drop(

@@ -119,10 +119,10 @@ def classifier_claims(clf: pd.DataFrame, cfg: Ch05Config | None = None) -> list[
         else:
             cover = {m: int(clf[(clf.split == split) & (clf.classifier == m)].test.nunique()) for m in sorted(here)}
             n_fits = max(cover.values(), default=0)
-        complete = [m for m, k in cover.items() if k >= n_fits and m in here]
+        complete = [m for m, k in cover.items() if k >= n_fits]
         cn = [c for c in cover if c.startswith("CNN")]
         lin = [m for m in lin_names if m in cover]
-        if not cn or not lin or (cfg is None and not [m for m in lin if m in complete]):
+        if not cn or not lin:
             continue
         lin_in = [m for m in lin if m in complete]
         best_lin = pd.concat([_f1(clf, split, m) for m in lin_in], axis=1).max(axis=1) if len(lin_in) == len(lin) else None

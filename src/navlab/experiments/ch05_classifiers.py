@@ -176,14 +176,17 @@ def shipped_classifier_rows(cfg: Ch05Config | str | None, folder: str | Path | N
     return classifier_rows_from_sweep(results)
 
 
-def classifier_rows(cfg: Ch05Config | str | None = None, progress: bool = False) -> pd.DataFrame:
+def classifier_rows(cfg: Ch05Config | str | None = None, progress: bool = False,
+                    train: bool = True) -> pd.DataFrame | None:
     """Tables 3-4's rows as the chapter shows them: at ``full``, the shipped fits of the paper's scale
     (:func:`shipped_classifier_rows`, a subset that grows session by session) when there are any; else every fit of
-    ``cfg`` trained now (:func:`classifier_table`). ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05
-    passes one)."""
+    ``cfg`` trained now (:func:`classifier_table`), or ``None`` where ``train`` is false (a run on shipped agents
+    only). ``cfg``: a :class:`Ch05Config`, or a budget name (notebook 05 passes one)."""
     cfg = as_config(cfg)
     shipped = shipped_classifier_rows(cfg) if cfg.budget == "full" else pd.DataFrame()
-    return shipped if len(shipped) else classifier_table(cfg, progress=progress)
+    if len(shipped):
+        return shipped
+    return classifier_table(cfg, progress=progress) if train else None
 
 
 def fit_coverage(clf: pd.DataFrame, cfg: Ch05Config, split: str) -> dict[str, int]:
