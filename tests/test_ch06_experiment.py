@@ -32,6 +32,20 @@ def test_without_agents_every_claim_is_undetermined(tiny):
     assert len(res.extra["missing"]) == len(ch06._table_agents())
 
 
+def test_with_training_off_run_shows_the_agents_there_are(tiny, monkeypatch):
+    """Under no_training (``navlab report --no-train``) a missing agent is left out, not an error: a full set that
+    is still being trained shows the shipped agents it has, and the claims that need the others name them."""
+    trained = ch06.train("smoke", [0], progress=False, agents=["td3"], cfg=TINY, ship=True)
+    assert trained and "shipped" in str(trained[0])
+    with pretrained.no_training():
+        res = ch06.run("smoke", [0], progress=False, cfg=TINY)
+    ours = res.tables["table1_vs_paper"].dropna(subset=["episodes"])
+    assert set(ours["method"]) == {"TD3"} and len(ours) == 3  # TD3 on the three maps, nothing else
+    assert "td3_s0" not in res.extra["missing"] and "sac_s0" in res.extra["missing"]
+    assert set(res.claims["holds"]) == {"undetermined"}
+    assert res.claims["evidence"].str.contains("agents not available: safersac_s0, sac_s0 ").any()  # what is missing, by name
+
+
 @pytest.mark.slow
 def test_run_trains_evaluates_and_judges(tiny):
     res = ch06.run("smoke", [0], progress=False, train_missing=True, sweep_dir=tiny / "sweep", cfg=TINY)
@@ -86,6 +100,17 @@ def test_claim_rules_accept_the_paper_ranking_and_reject_the_reverse():
     close = ch06.claims(_episodes({"safersac": 6, "sac": 5, "td3": 4}), {}, [])
     assert close.iloc[0]["holds"] == "undetermined"  # inside the binomial intervals
     assert good.iloc[1]["holds"] == "undetermined" and "not available" in good.iloc[1]["evidence"]
+
+
+def test_an_agent_missing_at_one_seed_leaves_table_1_undetermined():
+    # the ranking the previous test accepts, but SAC's seed 2 could not be loaded: the old rule looked at agent names
+    # only and judged SaferSAC's and TD3's three seeds against SAC's two ("yes"); a table compares like with like
+    eps = _episodes({"safersac": [10, 9, 9], "sac": [5, 4, 6], "td3": [1, 0, 2]})
+    eps = eps[~((eps["agent"] == "sac") & (eps["seed"] == 2))]
+    out = ch06.claims(eps, {}, ["sac_full_s2"])
+    assert out.iloc[0]["holds"] == "undetermined"
+    assert "agents not available: sac_full_s2" in out.iloc[0]["evidence"]
+    assert ch06.claims(eps, {}, []).iloc[0]["holds"] == "yes"  # what the name-only check said
 
 
 def test_one_seed_never_decides_a_success_rate_claim():

@@ -55,6 +55,7 @@ from navlab.experiments.ch06_eval import agent_quality, evaluate, quality_floor,
 from navlab.experiments.ch06_train import (HISTORY_POINTS, available_agent, compact_history, compact_records,
                                            get_agent, record_roughness, roughness, ship_user_agent, train,
                                            train_agent, train_run_dir)
+from navlab.pretrained import training_allowed
 from navlab.sweep import Sweep, SweepRun, load_results, run_sweep
 
 __all__ = [
@@ -128,7 +129,7 @@ SWEEP = Sweep(runs=sweep_runs, run_one=sweep_run_one,
 
 # ---------------------------------------------------------------------------------------------- run
 def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress: bool = True,
-        sweep_dir: str | Path | None = None, n_jobs: int = 1, train_missing: bool = True,
+        sweep_dir: str | Path | None = None, n_jobs: int = 1, train_missing: bool | None = None,
         table23_seeds: Sequence[int] | None = None, cfg: Ch06Config | None = None) -> ExperimentResult:
     """Tables 1-3 (ours beside the paper's), training curves, claims.
 
@@ -137,6 +138,9 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
     else the first seed), SaferSAC's Map-2 row included, so every row of a table has the same seeds.
     Agents come from the pretrained store (user-trained first, then shipped) or, with ``train_missing``, are
     trained on the spot; without it a missing agent's rows are left out and the claims that need it say so.
+    ``train_missing=None`` (the default) trains unless training is off (:func:`navlab.pretrained.no_training`,
+    ``NAVLAB_NO_TRAIN=1``, ``navlab report --no-train``): then the tables show the shipped agents there are, so a
+    full set that is still being trained (33 agents, sessions apart) shows what is in rather than nothing.
     Tables 2-3 run through the sweep engine into ``sweep_dir`` (a temporary folder by default). The config is
     resolved here, once: ``CONFIG(budget)``, or ``cfg`` when given (a test's small config).
     """
@@ -145,6 +149,8 @@ def run(budget: str | None = None, seeds: Sequence[int] | None = None, progress:
 
     cfg = resolve_config(budget, cfg)
     budget = cfg.budget
+    if train_missing is None:
+        train_missing = training_allowed()
     seeds = list(seeds) if seeds is not None else default_seeds(budget)
     if table23_seeds is None:
         table23_seeds = [s for s in seeds if s in ablation_seeds(budget)] or seeds[:1]

@@ -15,7 +15,7 @@ import pandas as pd
 from navlab import claims as C
 from navlab.envs.aero.ch06 import VALIDATION
 from navlab.experiments.ch06_config import (AGENTS, MAP_LABELS, STUDY, TABLE1_AGENTS, TABLE2_AGENTS, TABLE3_AGENTS,
-                                            THETAS)
+                                            THETAS, agent_key)
 from navlab.experiments.ch06_eval import summarise
 from navlab.experiments.ch06_train import record_roughness
 
@@ -129,13 +129,16 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
     paper's own rates (:func:`paper_success_rates`), so an undetermined one says underpowered or inside the noise.
     Every claim here is universal (every map, every pair of a ranking, every other θ, both rivals), so the cases
     are joined with :func:`navlab.claims.every`: one refuted case refutes the claim.
-    A claim whose agents are not all available is ``undetermined`` and names the missing agents."""
+    A claim whose agents are not all available, at every seed asked for (``missing``: the record names
+    :func:`run` could not load, e.g. ``sac_full_s2``), is ``undetermined`` and names the missing agents."""
     rows = []
     have = set(episodes["agent"]) if len(episodes) else set()
     abl = episodes if ablation_episodes is None else ablation_episodes
 
     def need(names: Sequence[str]) -> str | None:
-        lack = [n for n in names if n not in have]
+        # an agent missing at one seed counts too: a table compares like with like, every agent on the same seeds
+        files = [m for m in missing if agent_key(m) in names]
+        lack = files + [n for n in names if n not in have and all(agent_key(m) != n for m in files)]
         return (f"agents not available: {', '.join(lack)} (train them: navlab train ch06)") if lack else None
     # 1. SR SaferSAC > SAC > TD3 on every map
     if need(TABLE1_AGENTS):
