@@ -110,6 +110,9 @@ def test_an_agent_missing_at_one_seed_leaves_table_1_undetermined():
     out = ch06.claims(eps, {}, ["sac_full_s2"])
     assert out.iloc[0]["holds"] == "undetermined"
     assert "agents not available: sac_full_s2" in out.iloc[0]["evidence"]
+    assert out.iloc[0]["evidence"].startswith("rule: ")  # the report shows a rule for every verdict
+    # what is in is still shown, each rate with its own number of seeds
+    assert "SAC 45 % (2 seed(s))" in out.iloc[0]["ours"] and "TD3 10 % (3 seed(s))" in out.iloc[0]["ours"]
     assert ch06.claims(eps, {}, []).iloc[0]["holds"] == "yes"  # what the name-only check said
 
 

@@ -145,3 +145,21 @@ def test_records_hash_covers_the_chapter_s_shipped_sweep_results_of_that_budget(
     assert one != empty
     (data / "sweeps" / "ch99_fits_full" / "run0.json").write_text('{"result": 2}')
     assert P.shipped_records_hash("ch99", "full") not in (empty, one)
+
+
+def _nothing_measured(budget, seeds, progress):
+    rows = [C.claim("x > y", "Table 1", "n/a", C.undetermined("rule: needs the agents; agents not available: a_s0")),
+            C.claim("NA", "None", "NaN", C.greater([10, 11, 12], [5, 6, 7]))]
+    return ExperimentResult("ch97", budget, list(seeds), claims=C.claims_table(rows))
+
+
+def test_a_claims_text_that_reads_like_a_missing_value_is_shown_as_written(tmp_path):
+    # pandas reads "n/a", "NA", "None" and "NaN" as missing by default: the report showed an empty "ours" for
+    # every claim whose agents were not trained ("n/a"); the section read back from claims.csv keeps the text
+    exp = _exp("ch97", _nothing_measured)
+    first = chapter_section(exp, "smoke", tmp_path / "results", progress=False)
+    again = chapter_section(exp, "smoke", tmp_path / "results", progress=False)
+    assert again.reused
+    for s in (first, again):
+        assert list(s.claims["ours"]) == ["n/a", "NaN"] and list(s.claims["claim"]) == ["x > y", "NA"]
+        assert list(s.claims["paper"]) == ["Table 1", "None"]

@@ -124,7 +124,8 @@ def chapter_section(exp: Experiment, budget: str, results: str | Path = "results
         if not train:
             marker.write_text(json.dumps({"records_hash": records_hash}) + "\n")
     meta = json.loads((folder / "meta.json").read_text())
-    claims = pd.read_csv(folder / "claims.csv", dtype=str).fillna("")
+    # keep_default_na=False: an "ours" of "n/a" (nothing measured) is text to show, not a missing value
+    claims = pd.read_csv(folder / "claims.csv", dtype=str, keep_default_na=False)
     names = list(exp.key_figures) or sorted(meta.get("figures", []))
     figures = {n: folder / f"{n}.png" for n in names if (folder / f"{n}.png").exists()}
     return ChapterSection(exp.name, exp.title, citation_text(exp.study), cit.get("note", ""), claims, meta,

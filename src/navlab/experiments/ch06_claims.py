@@ -120,6 +120,20 @@ def _nt_decision(ratios: Sequence[float], label: str) -> C.Decision:
     return C.below(ratios, 1.0, name=name)
 
 
+def _sr_text(episodes: pd.DataFrame) -> str:
+    """Table 1's success rates per map, pooled over seeds: ``3 seed(s) pooled; Map 1: SaferSAC 93 %, ...``; where the
+    methods have different seed counts (a full set in progress) each rate says its own."""
+    t1 = episodes[episodes["agent"].isin(TABLE1_AGENTS)]
+    s = summarise(t1)
+    per_agent = t1.groupby("agent")["seed"].nunique() if "seed" in t1 else pd.Series(dtype=int)
+    even = per_agent.nunique() <= 1
+    head = f"{int(per_agent.iloc[0]) if len(per_agent) else 1} seed(s) pooled; " if even else "pooled over seeds; "
+    def rate(r) -> str:
+        return f"{r.method} {r.SR:.0f} %" + ("" if even else f" ({int(per_agent[r.agent])} seed(s))")
+    return head + "; ".join(f"{MAP_LABELS[m]}: " + ", ".join(rate(r) for r in s[s["map"] == MAP_LABELS[m]].itertuples())
+                            for m in VALIDATION)
+
+
 def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = (),
            ablation_episodes: pd.DataFrame | None = None) -> pd.DataFrame:
     """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed).
@@ -139,12 +153,14 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
         # an agent missing at one seed counts too: a table compares like with like, every agent on the same seeds
         files = [m for m in missing if agent_key(m) in names]
         lack = files + [n for n in names if n not in have and all(agent_key(m) != n for m in files)]
-        return (f"agents not available: {', '.join(lack)} (train them: navlab train ch06)") if lack else None
+        return (f"rule: the claim needs each of its agents at every seed asked for; agents not available: "
+                f"{', '.join(lack)} (train them: navlab train ch06)") if lack else None
     # 1. SR SaferSAC > SAC > TD3 on every map
     if need(TABLE1_AGENTS):
         why = need(TABLE1_AGENTS)
         return C.claims_table([
-            C.claim(CLAIM_SR, "Table 1", "n/a", C.undetermined(why)),
+            C.claim(CLAIM_SR, "Table 1", _sr_text(episodes) if have & set(TABLE1_AGENTS) else "n/a",
+                    C.undetermined(why)),
             *[C.claim(c, p, "n/a", C.undetermined(need(ag) or why)) for c, p, ag in (
                 (CLAIM_ABLATION, "Table 2", TABLE2_AGENTS), (CLAIM_THETA, "Table 3", TABLE3_AGENTS),
                 (CLAIM_SMOOTH, "Figs. 5-6", TABLE1_AGENTS), (CLAIM_NT, "Table 1", TABLE1_AGENTS))]])
@@ -156,11 +172,8 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
             {"SaferSAC > SAC": sr_greater(episodes, "safersac", "sac", level, _pair(t1, (level, "safersac"), (level, "sac"))),
              "SAC > TD3": sr_greater(episodes, "sac", "td3", level, _pair(t1, (level, "sac"), (level, "td3")))},
             what="pairs")
-    s = summarise(episodes[episodes["agent"].isin(TABLE1_AGENTS)])
-    n_seeds = episodes["seed"].nunique() if "seed" in episodes else 1
-    ours = f"{n_seeds} seed(s) pooled; " + "; ".join(
-        f"{m}: " + ", ".join(f"{r.method} {r.SR:.0f} %" for r in s[s["map"] == m].itertuples()) for m in per_map)
-    rows.append(C.claim(CLAIM_SR, "Table 1: e.g. Map 2 93.3 > 63.3 > 56.7 %", ours, C.every(per_map, what="maps")))
+    rows.append(C.claim(CLAIM_SR, "Table 1: e.g. Map 2 93.3 > 63.3 > 56.7 %", _sr_text(episodes),
+                        C.every(per_map, what="maps")))
     # 2. AASP costs most, then FPER, then SI (Map 2, ablation seeds): every step of the ranking
     t2 = paper["table2"]
     k = {n: _rates(abl, n) for n in TABLE2_AGENTS}
