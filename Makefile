@@ -63,8 +63,11 @@ test: setup-test
 # the course hub for real (deploy/jupyterhub/): JupyterHub, nbgitpuller and two students in chromium; it
 # saves results/screenshots/hub_two_students.png (make test runs it too, as part of tests/)
 # the committed paper-scale report: shipped agents only, nothing trained (tests/test_report_committed.py checks it
-# is not older than data/pretrained/); chapters without their full agents are marked "not run at full"
+# is not older than data/pretrained/); chapters without their full agents are marked "not run at full". It starts
+# from an empty results/report-full: a reused result is keyed on the shipped records only, so after a change to a
+# chapter's claims code it would keep the old verdicts (≈ 3.5 min fresh on the 2-core box, ch06 2.5 of it)
 report: setup-test
+	rm -rf results/report-full
 	MPLBACKEND=Agg $(BIN)/navlab report --budget full --no-train --out docs/report --results results/report-full
 
 hub-test: setup-test
