@@ -1,6 +1,7 @@
 """Chapter 06 experiment: train → store → Tables 1-3 + claims, on a tiny budget and an isolated store."""
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -114,6 +115,12 @@ def test_an_agent_missing_at_one_seed_leaves_table_1_undetermined():
     # what is in is still shown, each rate with its own number of seeds
     assert "SAC 45 % (2 seed(s))" in out.iloc[0]["ours"] and "TD3 10 % (3 seed(s))" in out.iloc[0]["ours"]
     assert ch06.claims(eps, {}, []).iloc[0]["holds"] == "yes"  # what the name-only check said
+    # the smoothness claim waits too, but shows the roughness of the records there are (NaN ones left out)
+    rec = lambda v: SimpleNamespace(extra={"actor_loss_roughness": {"advanced": v}})  # noqa: E731
+    records = {"safersac": [rec(4.5), rec(4.6), rec(float("nan"))], "sac": [rec(6.0), rec(6.2)], "td3": []}
+    smooth = ch06.claims(eps, records, ["sac_full_s2"]).set_index("claim").loc[ch06.CLAIM_SMOOTH]
+    assert smooth["holds"] == "undetermined" and "sac_full_s2" in smooth["evidence"]
+    assert smooth["ours"] == "SaferSAC 4.55 ± 0.0707 (n=2), SAC 6.1 ± 0.141 (n=2)"
 
 
 def test_one_seed_never_decides_a_success_rate_claim():

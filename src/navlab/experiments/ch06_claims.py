@@ -134,6 +134,13 @@ def _sr_text(episodes: pd.DataFrame) -> str:
                             for m in VALIDATION)
 
 
+def _roughness_text(records: Mapping[str, list[Any]]) -> str:
+    """The smoothness statistic of Table 1's agents that have records: ``SaferSAC 4.52 ± 0.04 (n=2), SAC ...``."""
+    rough = {n: [x for x in (record_roughness(r.extra) for r in records.get(n, [])) if np.isfinite(x)]
+             for n in TABLE1_AGENTS}
+    return ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items() if v)
+
+
 def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Sequence[str] = (),
            ablation_episodes: pd.DataFrame | None = None) -> pd.DataFrame:
     """The paper's findings judged on our episodes (``records``: agent → its pretrained records, per seed).
@@ -161,9 +168,10 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
         return C.claims_table([
             C.claim(CLAIM_SR, "Table 1", _sr_text(episodes) if have & set(TABLE1_AGENTS) else "n/a",
                     C.undetermined(why)),
-            *[C.claim(c, p, "n/a", C.undetermined(need(ag) or why)) for c, p, ag in (
-                (CLAIM_ABLATION, "Table 2", TABLE2_AGENTS), (CLAIM_THETA, "Table 3", TABLE3_AGENTS),
-                (CLAIM_SMOOTH, "Figs. 5-6", TABLE1_AGENTS), (CLAIM_NT, "Table 1", TABLE1_AGENTS))]])
+            *[C.claim(c, p, ours, C.undetermined(need(ag) or why)) for c, p, ag, ours in (
+                (CLAIM_ABLATION, "Table 2", TABLE2_AGENTS, "n/a"), (CLAIM_THETA, "Table 3", TABLE3_AGENTS, "n/a"),
+                (CLAIM_SMOOTH, "Figs. 5-6", TABLE1_AGENTS, _roughness_text(records) or "n/a"),
+                (CLAIM_NT, "Table 1", TABLE1_AGENTS, "n/a"))]])
     paper = paper_success_rates()
     t1 = paper["table1"]
     per_map = {}
@@ -199,7 +207,7 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
     if all(len(v) and np.isfinite(v).any() for v in rough.values()):
         dec = C.every({f"vs {AGENTS[n].label}": C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label),
                                                            higher_is_better=False) for n in ("sac", "td3")}, what="rivals")
-        ours = ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items())
+        ours = _roughness_text(records)
     else:
         dec, ours = C.undetermined("no training histories recorded"), "n/a"
     rows.append(C.claim(CLAIM_SMOOTH, "Figs. 5-6 (no numbers): 'converges smoothly near zero with minimal variance'",
