@@ -33,7 +33,7 @@ def test_without_agents_every_claim_is_undetermined(tiny):
     assert len(res.extra["missing"]) == len(ch06._table_agents())
 
 
-def test_with_training_off_run_shows_the_agents_there_are(tiny, monkeypatch):
+def test_with_training_off_run_shows_the_agents_there_are(tiny):
     """Under no_training (``navlab report --no-train``) a missing agent is left out, not an error: a full set that
     is still being trained shows the shipped agents it has, and the claims that need the others name them."""
     trained = ch06.train("smoke", [0], progress=False, agents=["td3"], cfg=TINY, ship=True)

@@ -134,10 +134,14 @@ def _sr_text(episodes: pd.DataFrame) -> str:
                             for m in VALIDATION)
 
 
-def _roughness_text(records: Mapping[str, list[Any]]) -> str:
-    """The smoothness statistic of Table 1's agents that have records: ``SaferSAC 4.52 ± 0.04 (n=2), SAC ...``."""
-    rough = {n: [x for x in (record_roughness(r.extra) for r in records.get(n, [])) if np.isfinite(x)]
-             for n in TABLE1_AGENTS}
+def _roughness(records: Mapping[str, list[Any]]) -> dict[str, list[float]]:
+    """Table 1's agents → the actor-loss roughness of each of their records (advanced stage), NaNs left out."""
+    return {n: [x for x in (record_roughness(r.extra) for r in records.get(n, [])) if np.isfinite(x)]
+            for n in TABLE1_AGENTS}
+
+
+def _roughness_text(rough: Mapping[str, list[float]]) -> str:
+    """``SaferSAC 4.52 ± 0.04 (n=2), SAC ...`` for the agents of :func:`_roughness` that have a value."""
     return ", ".join(f"{AGENTS[n].label} {C.fmt_spread(v, '{:.3g}')}" for n, v in rough.items() if v)
 
 
@@ -170,7 +174,7 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
                     C.undetermined(why)),
             *[C.claim(c, p, ours, C.undetermined(need(ag) or why)) for c, p, ag, ours in (
                 (CLAIM_ABLATION, "Table 2", TABLE2_AGENTS, "n/a"), (CLAIM_THETA, "Table 3", TABLE3_AGENTS, "n/a"),
-                (CLAIM_SMOOTH, "Figs. 5-6", TABLE1_AGENTS, _roughness_text(records) or "n/a"),
+                (CLAIM_SMOOTH, "Figs. 5-6", TABLE1_AGENTS, _roughness_text(_roughness(records)) or "n/a"),
                 (CLAIM_NT, "Table 1", TABLE1_AGENTS, "n/a"))]])
     paper = paper_success_rates()
     t1 = paper["table1"]
@@ -203,11 +207,11 @@ def claims(episodes: pd.DataFrame, records: Mapping[str, list[Any]], missing: Se
                         ", ".join(f"{int(t)} m: {100 * kt[n][0] / max(kt[n][1], 1):.0f} %" for t, n in zip(THETAS, TABLE3_AGENTS))
                         + seeds_txt, best))
     # 4. actor loss smoothest (last stage, per seed): smoother than each rival
-    rough = {n: [record_roughness(r.extra) for r in records.get(n, [])] for n in TABLE1_AGENTS}
-    if all(len(v) and np.isfinite(v).any() for v in rough.values()):
+    rough = _roughness(records)
+    if all(rough.values()):
         dec = C.every({f"vs {AGENTS[n].label}": C.greater(rough["safersac"], rough[n], names=("SaferSAC", AGENTS[n].label),
                                                            higher_is_better=False) for n in ("sac", "td3")}, what="rivals")
-        ours = _roughness_text(records)
+        ours = _roughness_text(rough)
     else:
         dec, ours = C.undetermined("no training histories recorded"), "n/a"
     rows.append(C.claim(CLAIM_SMOOTH, "Figs. 5-6 (no numbers): 'converges smoothly near zero with minimal variance'",
